@@ -1,0 +1,340 @@
+"""Equations of motion of the fully flexible space robot (paper, eqs. 1-12), in closed form.
+
+Coordinates (DESIGN.md), SI units::
+
+    x = [q_b, q_0, q_1, q_2, delta_11, delta_12, delta_21, delta_22, q_m1, q_m2,  (10 positions)
+         dq_b, dq_0, ...,                                                dq_m2]   (10 velocities)
+    u = [tau_0, tau_m1, tau_m2]
+
+q_b (m) base spring deformation, q_0 (rad) base attitude, q_1, q_2 (rad) relative link angles,
+delta_ij (m) modal coordinate of link i, mode j, q_mi (rad) motor rotor angles. The first eight
+coordinates are the paper's q_bojd. Absolute link angles are th_0 = q_0, th_1 = q_0 + q_1,
+th_2 = q_0 + q_1 + q_2; e_i = (cos th_i, sin th_i) and e_i' = e_i turned by +90 degrees.
+
+Kinematics (eq. 1), relative to the base centre r_0::
+
+    p_1(x) = (l_0 + q_b) e_0 + x e_1 + v_1(x) e_1'
+    p_2(x) = (l_0 + q_b) e_0 + l_1 e_1 + x e_2 + v_2(x) e_2',   v_i = sum_j sin(j pi x / l_i) delta_ij
+
+Each p_i is sum_n b_n(x) c_n(q) over the basis b = [1, x, phi_i1, phi_i2], so with the centre of
+mass fixed (eqs. 2-4) the kinetic energy (eqs. 5-6) is
+
+    T = 1/2 dc^T (G (x) I_2) dc + 1/2 J_0 dq_0^2 + 1/2 sum_i J_mi dq_mi^2,   dc = J(q) dq
+
+with the constant reduced Gram matrix G (PlantParams.gram). Hence the mass matrix and the
+Coriolis/centrifugal terms of eq. 9 are
+
+    D(q) = J^T G J + J_0 e_0 e_0^T,     H(q, dq) = J^T G dJ/dt,     h = H dq,
+
+and this H makes dD/dt - 2H skew-symmetric (property 3). The equations of motion (eqs. 9-12)::
+
+    D(q) ddq_bojd + h = [-k_b q_b, tau_0, tau_1, tau_2, -K_delta delta]
+    J_m ddq_m + tau = tau_m,      tau = K_m sigma,   sigma = q_m - q_j          (eqs. 11, 12)
+
+The hot kernels are compiled with numba; the functions without a leading underscore are the
+plain-numpy interface.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .params import DEFAULT_PARAMS, PlantParams
+
+# Layout of PlantParams.packed.
+P_L0, P_L1, P_J0, P_KB, P_KD, P_KM, P_JM = 0, 1, 2, 3, 4, 8, 10
+
+N_Q = 10  # generalized coordinates
+N_X = 20  # state
+COORDINATES = ("q_b", "q_0", "q_1", "q_2", "delta_11", "delta_12", "delta_21", "delta_22",
+               "q_m1", "q_m2")
+VELOCITIES = tuple("d" + name for name in COORDINATES)
+STATE_NAMES = COORDINATES + VELOCITIES
+INPUT_NAMES = ("tau_0", "tau_m1", "tau_m2")
+#: The paper's initial state (section 4).
+INITIAL_STATE = np.array([0.0, 1.9, 0.7, 0.5, 0, 0, 0, 0, 0.7, 0.5] + [0.0] * 10)
+
+
+# ---- compiled kernels --------------------------------------------------------------------------
+
+@njit(cache=True)
+def _term(y, J, Jd, n, s, ds, s_col, ux, uy, n_ang, om):
+    """Add the coefficient vector c_n = s u (u a unit vector at angle th) to y, J, dJ/dt.
+
+    s is a coordinate (column s_col) or a constant (s_col = -1); th = q_0 + ... + q_{n_ang-1},
+    om = dth/dt. dc/dq = u ds/dq + s u_perp dth/dq; its time derivative is
+    u_perp om ds/dq + (ds/dt u_perp - s om u) dth/dq.
+    """
+    r = 2 * n
+    px, py = -uy, ux
+    y[r] += s * ux
+    y[r + 1] += s * uy
+    if s_col >= 0:
+        J[r, s_col] += ux
+        J[r + 1, s_col] += uy
+        Jd[r, s_col] += px * om
+        Jd[r + 1, s_col] += py * om
+    for k in range(1, n_ang + 1):
+        J[r, k] += s * px
+        J[r + 1, k] += s * py
+        Jd[r, k] += ds * px - s * om * ux
+        Jd[r + 1, k] += ds * py - s * om * uy
+
+
+@njit(cache=True)
+def _kinematics(x, p):
+    """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8)."""
+    y = np.zeros(16)
+    J = np.zeros((16, 8))
+    Jd = np.zeros((16, 8))
+    v = x[N_Q:]
+    th0 = x[1]
+    th1 = th0 + x[2]
+    th2 = th1 + x[3]
+    om0 = v[1]
+    om1 = om0 + v[2]
+    om2 = om1 + v[3]
+    c0, s0 = np.cos(th0), np.sin(th0)
+    c1, s1 = np.cos(th1), np.sin(th1)
+    c2, s2 = np.cos(th2), np.sin(th2)
+    lb, dlb = p[P_L0] + x[0], v[0]
+    # link 1: [1, x, phi_11, phi_12]
+    _term(y, J, Jd, 0, lb, dlb, 0, c0, s0, 1, om0)
+    _term(y, J, Jd, 1, 1.0, 0.0, -1, c1, s1, 2, om1)
+    _term(y, J, Jd, 2, x[4], v[4], 4, -s1, c1, 2, om1)
+    _term(y, J, Jd, 3, x[5], v[5], 5, -s1, c1, 2, om1)
+    # link 2: [1, x, phi_21, phi_22]
+    _term(y, J, Jd, 4, lb, dlb, 0, c0, s0, 1, om0)
+    _term(y, J, Jd, 4, p[P_L1], 0.0, -1, c1, s1, 2, om1)
+    _term(y, J, Jd, 5, 1.0, 0.0, -1, c2, s2, 3, om2)
+    _term(y, J, Jd, 6, x[6], v[6], 6, -s2, c2, 3, om2)
+    _term(y, J, Jd, 7, x[7], v[7], 7, -s2, c2, 3, om2)
+    return y, J, Jd
+
+
+@njit(cache=True)
+def _gram_times(G, A):
+    """(G (x) I_2) A for A with 16 rows."""
+    out = np.zeros(A.shape)
+    for n in range(8):
+        for m in range(8):
+            g = G[n, m]
+            if g != 0.0:
+                for c in range(2):
+                    for k in range(A.shape[1]):
+                        out[2 * n + c, k] += g * A[2 * m + c, k]
+    return out
+
+
+@njit(cache=True)
+def _mass_and_h(x, p, G):
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9."""
+    y, J, Jd = _kinematics(x, p)
+    GJ = _gram_times(G, J)
+    v = x[N_Q:N_Q + 8]
+    a = np.zeros(16)  # convective acceleration (dJ/dt) dq of the coefficients c
+    for r in range(16):
+        for k in range(8):
+            a[r] += Jd[r, k] * v[k]
+    # Explicit loops: numba's matmul calls BLAS, whose overhead dominates at this size.
+    D = np.zeros((8, 8))
+    h = np.zeros(8)
+    for i in range(8):
+        for r in range(16):
+            h[i] += GJ[r, i] * a[r]
+        for k in range(i, 8):
+            s = 0.0
+            for r in range(16):
+                s += J[r, i] * GJ[r, k]
+            D[i, k] = s
+            D[k, i] = s
+    D[1, 1] += p[P_J0]
+    return D, h
+
+
+@njit(cache=True)
+def _cholesky_solve(A, b):
+    """Solve A z = b for symmetric positive definite A (small, dense, in place of LAPACK)."""
+    n = b.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            z = np.empty(n)
+            z[:] = np.nan
+            return z
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    z = b.copy()
+    for i in range(n):
+        for k in range(i):
+            z[i] -= L[i, k] * z[k]
+        z[i] /= L[i, i]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            z[i] -= L[k, i] * z[k]
+        z[i] /= L[i, i]
+    return z
+
+
+@njit(cache=True)
+def _derivative(x, u, p, G, dx):
+    """dx = f(x, u) (eqs. 9, 11, 12) written into dx."""
+    D, h = _mass_and_h(x, p, G)
+    sigma1 = x[8] - x[2]
+    sigma2 = x[9] - x[3]
+    tau1 = p[P_KM] * sigma1
+    tau2 = p[P_KM + 1] * sigma2
+    rhs = np.empty(8)
+    rhs[0] = -p[P_KB] * x[0]
+    rhs[1] = u[0]
+    rhs[2] = tau1
+    rhs[3] = tau2
+    for j in range(4):
+        rhs[4 + j] = -p[P_KD + j] * x[4 + j]
+    rhs -= h
+    dd = _cholesky_solve(D, rhs)
+    dx[:N_Q] = x[N_Q:]
+    dx[N_Q:N_Q + 8] = dd
+    dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]
+    dx[N_Q + 9] = (u[2] - tau2) / p[P_JM + 1]
+
+
+# ---- plain interface ---------------------------------------------------------------------------
+
+def _params(params: PlantParams | None) -> PlantParams:
+    return DEFAULT_PARAMS if params is None else params
+
+
+def _state(x) -> np.ndarray:
+    """A float64 state of 20 numbers from x; coordinates alone (8 or 10) get zero velocities."""
+    x = np.asarray(x, dtype=float)
+    if x.shape == (N_X,):
+        return x
+    if x.shape in ((8,), (N_Q,)):
+        out = np.zeros(N_X)
+        out[: x.size] = x
+        return out
+    raise ValueError(f"state must have 8, 10 or 20 entries, got shape {x.shape}")
+
+
+def state_derivative(t, x, u, params: PlantParams | None = None) -> np.ndarray:
+    """dx/dt = f(t, x, u) of the plant, eqs. 9-12 (time-invariant: t is unused).
+
+    x (20,) as in the module docstring, u = [tau_0, tau_m1, tau_m2] (N.m); returns dx (20,).
+    """
+    P = _params(params)
+    dx = np.empty(N_X)
+    _derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), P.packed, P.gram, dx)
+    return dx
+
+
+def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
+    """D(q_bojd) (8x8, SI), eq. 9: symmetric positive definite, independent of q_0.
+
+    x: the state or its first 8 (or 10) coordinates; velocities are not used.
+    """
+    P = _params(params)
+    return _mass_and_h(_state(x), P.packed, P.gram)[0]
+
+
+def coriolis_vector(x, params: PlantParams | None = None) -> np.ndarray:
+    """h(q_bojd, dq_bojd) (8,), eq. 9, from the full state x (20,)."""
+    P = _params(params)
+    return _mass_and_h(_state(x), P.packed, P.gram)[1]
+
+
+def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
+    """H(q_bojd, dq_bojd) (8x8) of eq. 10, h = H dq_bojd, with dD/dt - 2H skew-symmetric."""
+    P = _params(params)
+    x = _state(x)
+    _, J, Jd = _kinematics(x, P.packed)
+    return (_gram_times(P.gram, J)).T @ Jd
+
+
+def kinetic_energy(x, params: PlantParams | None = None) -> float:
+    """T (J), eq. 6: 1/2 dq^T D dq + 1/2 sum J_mi dq_mi^2."""
+    P = _params(params)
+    x = _state(x)
+    v = x[N_Q:]
+    D = mass_matrix(x, P)
+    return 0.5 * v[:8] @ D @ v[:8] + 0.5 * P.J_m @ v[8:] ** 2
+
+
+def potential_energy(x, params: PlantParams | None = None) -> float:
+    """V (J), eqs. 7-8: 1/2 k_b q_b^2 + 1/2 sum k_dij delta_ij^2 + 1/2 sum k_mi sigma_i^2."""
+    P = _params(params)
+    x = _state(x)
+    sigma = x[8:10] - x[2:4]
+    return 0.5 * (P.k_b * x[0] ** 2 + P.k_delta @ x[4:8] ** 2 + P.K_m @ sigma**2)
+
+
+def total_energy(x, params: PlantParams | None = None) -> float:
+    """E = T + V (J); conserved with no input."""
+    return kinetic_energy(x, params) + potential_energy(x, params)
+
+
+def angular_momentum(x, params: PlantParams | None = None) -> float:
+    """Angular momentum of base and links about the system centre of mass (kg.m2/s).
+
+    L = m_0 r_0 x dr_0 + J_0 dq_0 + sum_i int rho_i r_i x dr_i dx, which equals
+    sum_nm G_nm c_n x dc_m + J_0 dq_0 (centre of mass at the origin). In the paper's reduced
+    model the rotors carry no angular momentum of the carrier (T_m = 1/2 J_m dq_m^2), so L is
+    the generalized momentum of q_0 and it is conserved whenever tau_0 = 0.
+    """
+    P = _params(params)
+    x = _state(x)
+    y, J, _ = _kinematics(x, P.packed)
+    c = y.reshape(8, 2)
+    dc = (J @ x[N_Q:N_Q + 8]).reshape(8, 2)
+    cross = np.outer(c[:, 0], dc[:, 1]) - np.outer(c[:, 1], dc[:, 0])
+    return float(np.sum(P.gram * cross) + P.J_0 * x[N_Q + 1])
+
+
+def base_position(x, params: PlantParams | None = None) -> np.ndarray:
+    """r_0 (m), the base centre of mass, with the system centre of mass at the origin (eq. 3)."""
+    P = _params(params)
+    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    return -(P.moments @ y) / P.m
+
+
+def joint_positions(x, params: PlantParams | None = None) -> np.ndarray:
+    """[O_1, O_2] (2x2, m): the joints in the inertial frame (centre of mass at the origin)."""
+    P = _params(params)
+    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    r0 = -(P.moments @ y) / P.m
+    return np.array([r0 + y[0], r0 + y[4]])
+
+
+def end_effector_position(x, params: PlantParams | None = None) -> np.ndarray:
+    """[x_e, y_e] (m): the tip of link 2, p_2(l_2) = r_0 + c_4 + l_2 e_2 (v_2(l_2) = 0)."""
+    P = _params(params)
+    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    r0 = -(P.moments @ y) / P.m
+    return r0 + y[4] + P.l_2 * y[5]
+
+
+def link_deflection(x, link: int, s, params: PlantParams | None = None) -> np.ndarray:
+    """v_i(s) = sum_j sin(j pi s / l_i) delta_ij (m), deflection of link i (1 or 2) at s in [0, l_i]."""
+    if link not in (1, 2):
+        raise ValueError(f"link must be 1 or 2, got {link!r}")
+    P = _params(params)
+    x = _state(x)
+    l = P.l_1 if link == 1 else P.l_2
+    s = np.asarray(s, dtype=float)
+    delta = x[4:6] if link == 1 else x[6:8]
+    return delta[0] * np.sin(np.pi * s / l) + delta[1] * np.sin(2 * np.pi * s / l)
+
+
+def joint_torque(x, params: PlantParams | None = None) -> np.ndarray:
+    """tau = K_m sigma (N.m), eq. 12: the joint spring torques [tau_1, tau_2]."""
+    P = _params(params)
+    x = _state(x)
+    return P.K_m * (x[8:10] - x[2:4])
