@@ -15,7 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .model import N_Q, _state, coriolis_matrix, mass_matrix
+from numba import njit
+
+from .model import N_Q, P_KD, _cholesky_solve, _mass_and_h, _state, coriolis_matrix, mass_matrix
 from .params import DEFAULT_PARAMS, PlantParams
 
 
@@ -76,10 +78,31 @@ def slow_model(x, params: PlantParams | None = None, K_c=None) -> SlowModel:
 
 
 def _inverse_blocks(xb, P: PlantParams):
-    """N = D^-1 (eq. 17) on mu = 0, split as N11 (scalar), N12 (7,), and H_ba (7,), H_aa (7x7)."""
+    """N = D^-1 (eq. 17) on mu = 0: N11 (scalar) and N12 (7,)."""
     N = np.linalg.inv(mass_matrix(xb, P))
-    H = coriolis_matrix(xb, P)
-    return N[0, 0], N[0, 1:], H[0, 1:], H[1:, 1:]
+    return N[0, 0], N[0, 1:]
+
+
+@njit(cache=True)
+def _base_manifold(x, p, G, tau_0, joint_torque):
+    """k_b q_b_bar of eq. 19 at the state x (20,) already put on mu = 0 (q_b = dq_b = 0).
+
+    With dq_b = 0, H dq = h, so H_ba dq = h_b and H_aa dq = h_a; N12 / N11 is the first row of
+    D^-1 divided by its first entry.
+    """
+    D, h = _mass_and_h(x, p, G)
+    e0 = np.zeros(8)
+    e0[0] = 1.0
+    n = _cholesky_solve(D, e0)
+    g = np.empty(7)
+    g[0] = tau_0
+    g[1], g[2] = joint_torque[0], joint_torque[1]
+    for j in range(4):
+        g[3 + j] = -p[P_KD + j] * x[4 + j]
+    acc = 0.0
+    for i in range(7):
+        acc += n[1 + i] * (g[i] - h[1 + i])
+    return -h[0] + acc / n[0]
 
 
 def slow_manifold(x, tau_0: float, tau_ns, ddq_j, params: PlantParams | None = None, K_c=None):
@@ -95,10 +118,7 @@ def slow_manifold(x, tau_0: float, tau_ns, ddq_j, params: PlantParams | None = N
     xb = _bar(x)
     joint_torque = np.asarray(tau_ns, float) - P.J_m / (1.0 + _K_c(K_c)) * np.asarray(ddq_j, float)
     sigma_bar = joint_torque / P.K_m
-    N11, N12, H_ba, H_aa = _inverse_blocks(xb, P)
-    dq = xb[N_Q + 1:N_Q + 8]
-    generalized = np.concatenate([[tau_0], joint_torque, -P.k_delta * xb[4:8]])
-    q_b_bar = (-H_ba @ dq + N12 @ (generalized - H_aa @ dq) / N11) / P.k_b
+    q_b_bar = _base_manifold(xb, P.packed, P.gram, float(tau_0), joint_torque) / P.k_b
     return q_b_bar, sigma_bar
 
 
@@ -111,7 +131,7 @@ def fast_model(x, params: PlantParams | None = None, K_c=None):
     N12* the entries of N12 at q_1, q_2 (eq. 27).
     """
     P = DEFAULT_PARAMS if params is None else params
-    N11, N12, _, _ = _inverse_blocks(_bar(x), P)
+    N11, N12 = _inverse_blocks(_bar(x), P)
     mu = P.mu
     gain = (1.0 + _K_c(K_c)) / P.J_m  # J_m^-1 (I + K_c)
     A = np.zeros((6, 6))

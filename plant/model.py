@@ -43,7 +43,7 @@ from numba import njit
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Layout of PlantParams.packed.
-P_L0, P_L1, P_J0, P_KB, P_KD, P_KM, P_JM = 0, 1, 2, 3, 4, 8, 10
+P_L0, P_L1, P_J0, P_KB, P_KD, P_KM, P_JM, P_L2, P_M, P_W = 0, 1, 2, 3, 4, 8, 10, 12, 13, 14
 
 N_Q = 10  # generalized coordinates
 N_X = 20  # state
@@ -338,3 +338,37 @@ def joint_torque(x, params: PlantParams | None = None) -> np.ndarray:
     P = _params(params)
     x = _state(x)
     return P.K_m * (x[8:10] - x[2:4])
+
+
+
+@njit(cache=True)
+def _outputs(x, p, G, out):
+    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x (see outputs_vector)."""
+    D, _ = _mass_and_h(x, p, G)
+    y, _, _ = _kinematics(x, p)
+    v = x[N_Q:]
+    T = 0.0
+    for i in range(8):
+        for k in range(8):
+            T += 0.5 * v[i] * D[i, k] * v[k]
+    T += 0.5 * (p[P_JM] * v[8] ** 2 + p[P_JM + 1] * v[9] ** 2)
+    s1, s2 = x[8] - x[2], x[9] - x[3]
+    V = 0.5 * (p[P_KB] * x[0] ** 2 + p[P_KM] * s1**2 + p[P_KM + 1] * s2**2)
+    for j in range(4):
+        V += 0.5 * p[P_KD + j] * x[4 + j] ** 2
+    rx, ry = 0.0, 0.0
+    for n in range(8):
+        rx -= p[P_W + n] * y[2 * n] / p[P_M]
+        ry -= p[P_W + n] * y[2 * n + 1] / p[P_M]
+    out[0], out[1] = s1, s2
+    out[2] = rx + y[8] + p[P_L2] * y[10]
+    out[3] = ry + y[9] + p[P_L2] * y[11]
+    out[4] = T + V
+
+
+def outputs_vector(x, params: PlantParams | None = None) -> np.ndarray:
+    """[sigma_1, sigma_2, x_e, y_e, E_total]: the plant's derived outputs at state x (20,)."""
+    P = _params(params)
+    out = np.empty(5)
+    _outputs(_state(x), P.packed, P.gram, out)
+    return out

@@ -145,7 +145,7 @@ class PlantParams:
         """The constants as one float64 array for the compiled kernels (layout: model.P_*)."""
         return np.array([
             self.l_0, self.l_1, self.J_0, self.k_b, *self.k_delta, self.k_m1, self.k_m2,
-            self.J_m1, self.J_m2,
+            self.J_m1, self.J_m2, self.l_2, self.m, *self.moments,
         ])
 
 

@@ -1,0 +1,268 @@
+"""Slow-subsystem controller: ILRC (eqs. 45-48) and ILRCI with virtual force (eqs. 69-79).
+
+Per axis i of q = [q_0, q_1, q_2] (base attitude, joint 1, joint 2)::
+
+    e_h = q_d - q_h,  de_h'' + a de_h' + b e_h = F                       (eq. 69, command generator)
+    e_r = q_h - q,    s_r = de_r + tanh(e_r)                             (hybrid error, eq. 45)
+    tau_oj = K_0 tanh(s_r) + K_1 tanh(e_r) + K_2 sgn(s_r)
+             + sat_gamma(Q_0 z_0 + sum_k Q_k dz_k)                          (eqs. 46, 70)
+    z_0' = Q_0 s_r,   z_k'' + (k w)^2 z_k = Q_k s_r,  k = 1..N            (eqs. 47, 71, errata)
+    F = -R_s^-1 B_s^T P_s q_s,  q_s = [delta, e, ddelta, de],  e = q_d - q  (eqs. 73-79)
+
+With the virtual force off, q_h = q_d and this is the ILRC of eqs. 45-48. tau_oj = [tau_0,
+tau_ns1, tau_ns2] (N.m). |tau_oj,i| <= k_0,i + k_1,i + k_2,i + gamma_i always (eq. 49).
+
+As a sampled-data unit it reads q, dq, delta, ddelta at t_k, holds tau_oj over [t_k, t_k+1) and
+advances its linear states (z_0, z_k, dz_k, e_h, de_h) exactly over the step (zero-order hold of
+s_r and F).
+
+Not in the paper, off by default, for robustness studies: ``rc_leakage`` (z_0' = Q_0 s - lambda z_0),
+``rc_damping`` (z_k'' + 2 zeta k w z_k' + (k w)^2 z_k = Q_k s), ``anti_windup`` (the RC states
+stop integrating on an axis while its RC sum is saturated and s_r pushes it further), and
+``boundary_layer`` phi > 0 replacing sgn(s) by sat(s / phi).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from ..plant import DEFAULT_PARAMS, INITIAL_STATE, PlantParams, slow_model
+from .trajectory import Trajectory
+
+PAPER_GAINS = dict(K_0=(200.0, 40.0, 20.0), K_1=(10.0, 5.0, 1.0), K_2=(10.0, 10.0, 2.0),
+                   Q_0=(15.0, 40.0, 25.0), Q_k=(20.0, 20.0, 20.0), N=3, a=(5.0, 5.0, 5.0),
+                   b=(5.0, 5.0, 5.0))
+
+
+def _vec3(value, name):
+    v = np.asarray(value, dtype=float)
+    v = np.full(3, float(v)) if v.ndim == 0 else v.reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} must be 3 finite numbers")
+    return v
+
+
+@dataclass(frozen=True)
+class SlowParams:
+    """Gains and switches of the slow controller; defaults are the paper's (section 4).
+
+    Diagonal gains as 3-vectors [base, joint 1, joint 2]. ``gamma = None`` takes eq. 42: gamma_i =
+    ``gamma_margin`` max_t |tau_d,i(t)| + ``gamma_floor`` (k_0,i + k_1,i + k_2,i), with tau_d of
+    eq. 40 along q_d on the nominal model at delta = 0 (errata.md; the paper gives no value).
+    LQR weights of the virtual force (eq. 77): Q_s = diag(Qs_delta I_4, Qs_e I_3, Qs_ddelta I_4,
+    Qs_de I_3), R_s = Rs I_3 (the paper gives none). The design model is the slow model (eq. 75) of
+    ``nominal`` at the target offset, at rest.
+    """
+
+    K_0: tuple = PAPER_GAINS["K_0"]
+    K_1: tuple = PAPER_GAINS["K_1"]
+    K_2: tuple = PAPER_GAINS["K_2"]
+    Q_0: tuple = PAPER_GAINS["Q_0"]
+    Q_k: tuple = PAPER_GAINS["Q_k"]
+    N: int = 3
+    a: tuple = PAPER_GAINS["a"]
+    b: tuple = PAPER_GAINS["b"]
+    gamma: tuple | None = None
+    gamma_margin: float = 1.5
+    gamma_floor: float = 0.1
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    enable_rc: bool = True
+    enable_virtual_force: bool = True
+    boundary_layer: float = 0.0
+    Qs_delta: float = 1.0e4
+    Qs_e: float = 1.0
+    Qs_ddelta: float = 1.0
+    Qs_de: float = 1.0
+    Rs: float = 1.0
+    rc_leakage: float = 0.0
+    rc_damping: float = 0.0
+    anti_windup: bool = False
+    K_c: tuple = (104.0, 88.0)
+    nominal: PlantParams = DEFAULT_PARAMS
+
+    def __post_init__(self):
+        for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b"):
+            v = _vec3(getattr(self, name), name)
+            if np.any(v < 0):
+                raise ValueError(f"{name} = {tuple(v)} must not be negative")
+            object.__setattr__(self, name, tuple(v))
+        if self.gamma is not None:
+            g = _vec3(self.gamma, "gamma")
+            if np.any(g < 0):
+                raise ValueError(f"gamma = {tuple(g)} must not be negative")
+            object.__setattr__(self, "gamma", tuple(g))
+        if int(self.N) != self.N or self.N < 0:
+            raise ValueError(f"N = {self.N!r} must be a non-negative integer")
+        for name in ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
+                     "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} = {value!r} must be a finite non-negative number")
+        if not (np.isfinite(self.Rs) and self.Rs > 0):
+            raise ValueError(f"Rs = {self.Rs!r} must be positive")
+
+    def replace(self, **changes) -> "SlowParams":
+        return replace(self, **changes)
+
+
+def desired_torque(params: SlowParams, t) -> np.ndarray:
+    """tau_d(t) of eq. 40 on the nominal model at delta = 0: M(q_d) ddq_d + C(q_d, dq_d) dq_d."""
+    out = []
+    for ti in np.atleast_1d(t):
+        qd, dqd, ddqd = params.trajectory(ti)
+        x = INITIAL_STATE.copy()
+        x[1:4], x[4:8], x[8:10] = qd, 0.0, qd[1:]
+        x[10:] = 0.0
+        x[11:14], x[18:20] = dqd, dqd[1:]
+        s = slow_model(x, params.nominal, params.K_c)
+        out.append(s.M @ ddqd + s.C @ dqd + s.kappa)
+    return np.array(out)
+
+
+def gamma_eq42(params: SlowParams, samples: int = 200) -> np.ndarray:
+    """The saturation bounds of eq. 42 (see SlowParams)."""
+    T = params.trajectory.period
+    tau_d = desired_torque(params, np.linspace(0.0, T, samples, endpoint=False))
+    k_sum = np.add(np.add(params.K_0, params.K_1), params.K_2)
+    return params.gamma_margin * np.abs(tau_d).max(axis=0) + params.gamma_floor * k_sum
+
+
+def virtual_force_model(params: SlowParams):
+    """(A_s, B_s) of eq. 75 (14x14, 14x3) at the target offset, at rest, nominal model.
+
+    q_s = [delta (4), e (3), ddelta (4), de (3)]. From eqs. 73-74 (errata: K_s is K_delta and B_s
+    follows from eq. 74): the third block row of B_s is +R22^-1 R21 (F enters ddq = ... - F and
+    ddelta = -R22^-1 R21 ddq - ...), the fourth is I.
+    """
+    qd = params.trajectory.offset
+    x = INITIAL_STATE.copy()
+    x[1:4], x[4:8], x[8:10], x[10:] = qd, 0.0, qd[1:], 0.0
+    s = slow_model(x, params.nominal, params.K_c)
+    _, _, R21, R22, _, _, _, S22 = s.blocks
+    a, b = np.diag(params.a), np.diag(params.b)
+    R22_inv = np.linalg.inv(R22)
+    A = np.zeros((14, 14))
+    A[0:4, 7:11] = np.eye(4)
+    A[4:7, 11:14] = np.eye(3)
+    A[7:11, 0:4] = -R22_inv * s.K_delta  # -R22^-1 K_delta
+    A[7:11, 4:7] = -R22_inv @ R21 @ b
+    A[7:11, 7:11] = -R22_inv @ S22
+    A[7:11, 11:14] = -R22_inv @ R21 @ a
+    A[11:14, 4:7] = -b
+    A[11:14, 11:14] = -a
+    B = np.zeros((14, 3))
+    B[7:11] = R22_inv @ R21
+    B[11:14] = np.eye(3)
+    return A, B
+
+
+def lqr(A, B, Q, R):
+    """K = R^-1 B^T P with P the stabilizing solution of P A + A^T P - P B R^-1 B^T P + Q = 0."""
+    P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ P)
+
+
+def virtual_force_gain(params: SlowParams) -> np.ndarray:
+    """K_s (3x14) with F = -K_s q_s (eq. 79)."""
+    A, B = virtual_force_model(params)
+    Q = np.diag(np.repeat([params.Qs_delta, params.Qs_e, params.Qs_ddelta, params.Qs_de],
+                          [4, 3, 4, 3]))
+    return lqr(A, B, Q, params.Rs * np.eye(3))
+
+
+def _zoh(A, B, h):
+    """Exact discretization over h of dx/dt = A x + B u with u held: (Ad, Bd)."""
+    n, m = B.shape
+    E = np.zeros((n + m, n + m))
+    E[:n, :n], E[:n, n:] = A, B
+    Phi = scipy.linalg.expm(E * h)
+    return Phi[:n, :n], Phi[:n, n:]
+
+
+@njit(cache=True)
+def _ilrci(qd, dqd, q, dq, delta, ddelta, w, eh, K_s, C, K_0, K_1, K_2, gamma, phi, enable_rc,
+           anti_windup):
+    """Eqs. 45-48, 69-70 and 79 at one sample: (tau_oj, q_h, F, sat(RC), [s_in, F])."""
+    qs = np.concatenate((delta, qd - q, ddelta, dqd - dq))
+    F = -(K_s @ qs)
+    qh = qd - w[eh:eh + 3]
+    dqh = dqd - w[eh + 3:eh + 6]
+    e_r = qh - q
+    s = (dqh - dq) + np.tanh(e_r)
+    sgn = np.minimum(np.maximum(s / phi, -1.0), 1.0) if phi > 0 else np.sign(s)
+    rc = C @ w if enable_rc else np.zeros(3)
+    u_rc = np.minimum(np.maximum(rc, -gamma), gamma)
+    tau = K_0 * np.tanh(s) + K_1 * np.tanh(e_r) + K_2 * sgn + u_rc
+    s_in = s.copy() if enable_rc else np.zeros(3)
+    if anti_windup:
+        for i in range(3):
+            if abs(rc[i]) > gamma[i] and s_in[i] * rc[i] > 0:
+                s_in[i] = 0.0
+    return tau, qh, F, u_rc, np.concatenate((s_in, F))
+
+
+class SlowController:
+    """The sampled-data ILRC / ILRCI. ``output(t, q, dq, delta, ddelta)`` computes the torques at
+    t_k; ``advance(h)`` then moves the internal states to t_k + h."""
+
+    def __init__(self, params: SlowParams | None = None):
+        p = SlowParams() if params is None else params
+        self.params = p
+        self.K_0, self.K_1, self.K_2 = (np.array(v) for v in (p.K_0, p.K_1, p.K_2))
+        self.gamma = gamma_eq42(p) if p.gamma is None else np.array(p.gamma)
+        self.K_s = virtual_force_gain(p) if p.enable_virtual_force else np.zeros((3, 14))
+        self._build_linear_states()
+        self.w = np.zeros(self._n)  # [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)]
+        self._h = None
+        self._last = None
+
+    def _build_linear_states(self):
+        """Continuous A and the inputs of s_r (B_s) and F (B_F) of all linear states (block diagonal)."""
+        p, N = self.params, int(self.params.N)
+        n = 3 + 6 * N + 6
+        A, Bs, BF, C = np.zeros((n, n)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((3, n))
+        Q0, Qk = np.array(p.Q_0), np.array(p.Q_k)
+        for i in range(3):
+            A[i, i] = -p.rc_leakage
+            Bs[i, i] = Q0[i]
+            C[i, i] = Q0[i]
+        w = p.trajectory.omega
+        for k in range(1, N + 1):
+            base = 3 + 6 * (k - 1)
+            for i in range(3):
+                z, dz = base + i, base + 3 + i
+                A[z, dz] = 1.0
+                A[dz, z] = -(k * w) ** 2
+                A[dz, dz] = -2.0 * p.rc_damping * k * w
+                Bs[dz, i] = Qk[i]
+                C[i, dz] = Qk[i]
+        eh = 3 + 6 * N
+        for i in range(3):
+            A[eh + i, eh + 3 + i] = 1.0
+            A[eh + 3 + i, eh + i] = -p.b[i]
+            A[eh + 3 + i, eh + 3 + i] = -p.a[i]
+            BF[eh + 3 + i, i] = 1.0
+        self._n, self._A, self._B, self._C, self._eh = n, A, np.hstack([Bs, BF]), C, eh
+
+    def _discretize(self, h):
+        if self._h != h:
+            self._Ad, self._Bd = _zoh(self._A, self._B, h)
+            self._h = h
+
+    def output(self, t, q, dq, delta, ddelta):
+        """tau_oj (3,) at t_k and the inspection signals (dict) from the measured slow state."""
+        p = self.params
+        qd, dqd, _ = p.trajectory(t)
+        tau, qh, F, u_rc, self._last = _ilrci(
+            qd, dqd, q, dq, delta, ddelta, self.w, self._eh, self.K_s, self._C, self.K_0,
+            self.K_1, self.K_2, self.gamma, p.boundary_layer, p.enable_rc, p.anti_windup)
+        return tau, {"qd": qd, "qh": qh, "F": F, "u_rc": u_rc}
+
+    def advance(self, h):
+        """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""
+        self._discretize(h)
+        self.w = self._Ad @ self.w + self._Bd @ self._last

@@ -1,0 +1,107 @@
+"""The direct engine: our units in one process, stepped by the same Master as the FMUs.
+
+It is the reference the FMU engine is checked against; both follow the contract of
+:mod:`flexrobot.plant.unit`, so the two give the same numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controllers.units import FastUnit, SlowUnit
+from ..plant.plantunit import PlantUnit
+from ..plant.unit import Unit, UnitError
+from .engine import ComponentError, Connection, Master, RunResult, VarInfo
+
+#: built-in units by FMU model identifier (DESIGN.md)
+UNITS = {"FlexibleSpaceRobot": PlantUnit, "SlowRLC": SlowUnit, "FastLQR": FastUnit}
+
+
+class UnitComponent:
+    """A Unit as a master component."""
+
+    def __init__(self, name: str, unit_class: type[Unit]):
+        self.name = name
+        self.unit_class = unit_class
+        self.variables = {v.name: VarInfo(v.name, v.causality, v.type, v.unit, v.depends_on_inputs)
+                          for v in unit_class.VARIABLES}
+        self.is_sampler = any(v.depends_on_inputs for v in unit_class.VARIABLES)
+        self.unit: Unit | None = None
+        self._t0 = 0.0
+
+    def setup(self, start_values: dict, t0: float, t_end: float) -> None:
+        try:
+            self.unit = self.unit_class(**start_values)
+        except UnitError as exc:
+            raise ComponentError(self.name, t0, str(exc)) from exc
+        self._t0 = t0
+
+    def exit_initialization(self) -> None:
+        try:
+            self.unit.initialize(self._t0)
+        except UnitError as exc:
+            raise ComponentError(self.name, self._t0, str(exc)) from exc
+
+    def set_inputs(self, names, values) -> None:
+        values_ = self.unit.values
+        for n, v in zip(names, values):
+            values_[n] = v
+
+    def get_outputs(self, names) -> list:
+        values = self.unit.values
+        return [values[n] for n in names]
+
+    def do_step(self, t: float, h: float) -> None:
+        try:
+            self.unit.do_step(t, h)
+        except UnitError as exc:
+            raise ComponentError(self.name, t, str(exc)) from exc
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            raise ComponentError(self.name, t, f"{type(exc).__name__}: {exc}") from exc
+
+    def terminate(self) -> None:
+        pass
+
+
+def connect_by_name(components: dict, pairs) -> list[Connection]:
+    """For each (src, dst) pair, connect every output of src to the same-named input of dst."""
+    out = []
+    for src, dst in pairs:
+        inputs = {n for n, v in components[dst].variables.items() if v.causality == "input"}
+        for name, v in components[src].variables.items():
+            if v.causality == "output" and name in inputs:
+                out.append(Connection(src, name, dst, name))
+    return out
+
+
+#: The paper's closed loop: plant -> slow, plant -> fast, slow -> fast, slow -> plant (tau_0),
+#: fast -> plant (tau_m), all by name.
+PAPER_WIRING = (("plant", "slow"), ("plant", "fast"), ("slow", "fast"), ("slow", "plant"), ("fast", "plant"))
+
+
+#: instance name -> model identifier of the paper's closed loop
+PAPER_COMPONENTS = {"plant": "FlexibleSpaceRobot", "slow": "SlowRLC", "fast": "FastLQR"}
+
+
+def unit_component(name: str, model_identifier: str) -> UnitComponent:
+    return UnitComponent(name, UNITS[model_identifier])
+
+
+def paper_system(factory=unit_component):
+    """Components (made by ``factory(name, model_identifier)``) and connections of the paper's
+    closed loop."""
+    comps = {name: factory(name, mid) for name, mid in PAPER_COMPONENTS.items()}
+    return comps, connect_by_name(comps, PAPER_WIRING)
+
+
+def closed_loop(t_end: float = 20.0, h: float = 1e-3, *, plant: dict | None = None,
+                slow: dict | None = None, fast: dict | None = None, record=None,
+                record_every: int = 1, algorithm: str = "gauss-seidel") -> RunResult:
+    """Run the paper's closed loop in the direct engine with start values per unit (by variable
+    name); records every output of every unit unless ``record`` names some."""
+    comps, conns = paper_system()
+    if record is None:
+        record = [f"{n}.{v}" for n, c in comps.items() for v, info in c.variables.items()
+                  if info.causality == "output"]
+    master = Master(comps, conns, algorithm=algorithm, record=record, record_every=record_every)
+    return master.run(0.0, t_end, h, {"plant": plant or {}, "slow": slow or {}, "fast": fast or {}})

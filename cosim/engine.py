@@ -1,0 +1,261 @@
+"""The fixed-step master algorithm, common to every engine.
+
+Phases, in order (libcosim's algorithm contract): ``setup`` (instantiate, start values),
+``initialize`` (components in initialization order, each one's inputs set from the outputs it is
+connected to before it leaves initialization), ``step`` (t_k = t_0 + k h, k an integer), and
+``terminate``. The algorithm does not record; an observer does.
+
+Ordering. A component whose outputs depend on its inputs within a step (direct feedthrough: our
+controllers) is a *sampler*; one whose outputs depend only on its state (the plant) is a *state*
+component. Gauss-Seidel steps the samplers first, in topological order of the connections
+between them, then the state components; each reads its inputs just before its step. So a
+controller reads the plant output at t_k and the plant integrates over [t_k, t_k+1) the torque
+computed from it. Jacobi steps every component on the outputs of the previous step.
+
+Delay of a connection, in steps, as :func:`coupling_report` states it: the value a destination
+uses in the step from t_k is the source's output at t_k - delay h. A state source always gives its
+output at t_k (delay 0) as long as it steps after the destination; a sampler's output is computed
+at the time of its own step, so it has delay 0 when it steps before the destination and 1 when
+after (always 1 under Jacobi).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+class CosimError(Exception):
+    """Base of the master's errors."""
+
+
+class ComponentError(CosimError):
+    """A component failed: the message names it and the time."""
+
+    def __init__(self, component: str, t: float, reason: str):
+        super().__init__(f"{component} at t = {t:.6g} s: {reason}")
+        self.component, self.time, self.reason = component, t, reason
+
+
+@dataclass(frozen=True)
+class VarInfo:
+    name: str
+    causality: str  #: "input", "output", "parameter", or other FMI causalities
+    type: str = "Real"
+    unit: str = ""
+    depends_on_inputs: bool = False
+
+
+class Component(Protocol):
+    """What the algorithm needs of a component (an in-process unit or an FMU)."""
+
+    name: str
+    variables: dict  #: name -> VarInfo
+
+    def setup(self, start_values: dict, t0: float, t_end: float) -> None: ...
+    def exit_initialization(self) -> None: ...
+    def set_inputs(self, names: list, values: list) -> None: ...
+    def get_outputs(self, names: list) -> list: ...
+    def do_step(self, t: float, h: float) -> None: ...
+    def terminate(self) -> None: ...
+
+    @property
+    def is_sampler(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: str  #: component
+    output: str
+    dst: str
+    input: str
+
+    def __str__(self):
+        return f"{self.src}.{self.output} -> {self.dst}.{self.input}"
+
+
+def step_order(components: dict, connections: list[Connection]) -> list[str]:
+    """Gauss-Seidel order: samplers in topological order of their mutual connections (by name
+    where free), then the state components. A feedthrough loop among samplers is an error."""
+    samplers = [n for n, c in components.items() if c.is_sampler]
+    edges = {n: set() for n in samplers}
+    for c in connections:
+        if c.src in edges and c.dst in edges and c.src != c.dst:
+            edges[c.dst].add(c.src)
+    order, done = [], set()
+    while len(order) < len(samplers):
+        ready = sorted(n for n in samplers if n not in done and edges[n] <= done)
+        if not ready:
+            loop = sorted(n for n in samplers if n not in done)
+            raise CosimError(f"algebraic loop between components with direct feedthrough: {', '.join(loop)}")
+        order.append(ready[0])
+        done.add(ready[0])
+    return order + sorted(n for n, c in components.items() if not c.is_sampler)
+
+
+def initialization_order(components: dict, connections: list[Connection]) -> list[str]:
+    """State components first (their outputs follow from their start values), then the samplers."""
+    gs = step_order(components, connections)
+    return [n for n in gs if not components[n].is_sampler] + [n for n in gs if components[n].is_sampler]
+
+
+def coupling_report(components: dict, connections: list[Connection], algorithm: str) -> dict:
+    order = step_order(components, connections)
+    pos = {n: i for i, n in enumerate(order)}
+    rows = []
+    for c in connections:
+        sampler = components[c.src].is_sampler
+        before = pos[c.src] < pos[c.dst]
+        if algorithm == "jacobi":
+            delay = 1 if sampler else 0
+        elif sampler:
+            delay = 0 if before else 1
+        else:
+            delay = -1 if before else 0  # a state source stepped first gives t_k+1 (a lead)
+        rows.append({"connection": str(c), "delay_steps": delay})
+    return {"algorithm": algorithm, "order": order, "connections": rows}
+
+
+@dataclass
+class RunResult:
+    columns: list[str]
+    times: list[float] = field(default_factory=list)
+    rows: list[list[float]] = field(default_factory=list)
+    completed: bool = False
+    stop_reason: str = ""
+    failed_component: str | None = None
+    t_end: float = 0.0
+    steps: int = 0
+    wall_time_s: float = 0.0
+
+    def array(self) -> np.ndarray:
+        return np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.array()[:, self.columns.index(name)]
+
+
+class Master:
+    """Fixed-step co-simulation of ``components`` (name -> Component) over ``connections``.
+
+    ``record``: "<component>.<variable>" names to record every ``record_every`` steps.
+    ``events``: (step index, component, variable, value) applied just before that step.
+    """
+
+    def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",
+                 record=(), record_every=1, events=(), progress=None):
+        if algorithm not in ("gauss-seidel", "jacobi"):
+            raise CosimError(f"unknown algorithm {algorithm!r} (gauss-seidel or jacobi)")
+        self.components, self.connections = components, list(connections)
+        self.algorithm = algorithm
+        self.order = step_order(components, self.connections)
+        self.init_order = initialization_order(components, self.connections)
+        self.record = list(record)
+        self.record_every = max(1, int(record_every))
+        self.events = sorted(events, key=lambda e: e[0])
+        self.progress = progress
+        # Per component: the outputs read after each step (connected or recorded), and its inputs
+        # as (positions in the source's output list).
+        needed = {n: [] for n in components}
+        for c in self.connections:
+            if c.output not in needed[c.src]:
+                needed[c.src].append(c.output)
+        for r in self.record:
+            comp, var = r.split(".", 1)
+            if var not in needed[comp]:
+                needed[comp].append(var)
+        self.read = needed
+        self.inputs = {n: ([], []) for n in components}  # names, [(src, index)]
+        for c in self.connections:
+            names, srcs = self.inputs[c.dst]
+            names.append(c.input)
+            srcs.append((c.src, needed[c.src].index(c.output)))
+        self._rec_index = [(r.split(".", 1)[0], needed[r.split(".", 1)[0]].index(r.split(".", 1)[1]))
+                           for r in self.record]
+
+    def _exchange(self, name, outs, t, partial=False):
+        names, srcs = self.inputs[name]
+        if partial:  # initialization: only the sources already initialized
+            pairs = [(n, outs[s][i]) for n, (s, i) in zip(names, srcs) if s in outs]
+            names, values = [p[0] for p in pairs], [p[1] for p in pairs]
+        else:
+            values = [outs[s][i] for s, i in srcs]
+        if names:
+            self.components[name].set_inputs(names, values)
+
+    def _read(self, name, outs, t):
+        values = self.components[name].get_outputs(self.read[name])
+        if not math.isfinite(math.fsum(values)):  # one test for all; find the culprit if any
+            for v, var in zip(values, self.read[name]):
+                if not math.isfinite(v):
+                    raise ComponentError(name, t, f"output {var} = {v!r} is not finite")
+        outs[name] = values
+
+    def _snapshot(self, result, outs, t):
+        result.times.append(t)
+        result.rows.append([outs[c][i] for c, i in self._rec_index])
+
+    def run(self, t0: float, t_end: float, h: float, start_values: dict) -> RunResult:
+        n_steps = int(round((t_end - t0) / h))
+        result = RunResult(columns=list(self.record), t_end=t0)
+        wall = _time.perf_counter()
+        outs: dict = {}
+        t = t0
+        phase = "setup"
+        try:
+            for name in self.init_order:
+                self.components[name].setup(start_values.get(name, {}), t0, t_end)
+            phase = "initialization"
+            for name in self.init_order:
+                self._exchange(name, outs, t0, partial=True)
+                self.components[name].exit_initialization()
+                self._read(name, outs, t0)
+            for name in self.order:  # inputs consistent at t0 before the first step
+                self._exchange(name, outs, t0)
+            self._snapshot(result, outs, t0)
+            phase = "step"
+            events, ev = self.events, 0
+            comps, order, jacobi = self.components, self.order, self.algorithm == "jacobi"
+            for k in range(n_steps):
+                t = t0 + k * h
+                while ev < len(events) and events[ev][0] <= k:
+                    _, comp, var, value = events[ev]
+                    comps[comp].set_inputs([var], [value])
+                    ev += 1
+                if jacobi:
+                    for name in order:
+                        self._exchange(name, outs, t)
+                    for name in order:
+                        comps[name].do_step(t, h)
+                    for name in order:
+                        self._read(name, outs, t + h)
+                else:
+                    for name in order:
+                        self._exchange(name, outs, t)
+                        comps[name].do_step(t, h)
+                        self._read(name, outs, t + h)
+                result.steps = k + 1
+                result.t_end = t0 + (k + 1) * h
+                if (k + 1) % self.record_every == 0:
+                    self._snapshot(result, outs, result.t_end)
+                if self.progress is not None:
+                    self.progress(k + 1, n_steps)
+            result.completed = True
+            result.stop_reason = "reached stop time"
+        except ComponentError as exc:
+            result.stop_reason = str(exc)
+            result.failed_component = exc.component
+        except CosimError as exc:
+            result.stop_reason = f"{phase}: {exc}"
+        finally:
+            for comp in self.components.values():
+                try:
+                    comp.terminate()
+                except Exception:  # noqa: BLE001 - a failed component must not hide the result
+                    pass
+            result.wall_time_s = _time.perf_counter() - wall
+        return result
