@@ -39,7 +39,7 @@ def _input(name):
 
 
 def _declare_slow():
-    g = PAPER_GAINS
+    g, d = PAPER_GAINS, SlowParams()
     out = [_input(n) for n in _SLOW_INPUTS]
     out += [Variable("tau_0", "output", "N.m", "base attitude torque tau_oj,0", depends_on_inputs=True),
             Variable("tau_ns1", "output", "N.m", "slow joint torque tau_ns,1", depends_on_inputs=True),
@@ -59,18 +59,19 @@ def _declare_slow():
     out.append(Variable("gamma_from_eq42", "parameter", "",
                         "take the saturation bounds from eq. 42 (else gamma_0..2)", True, type="Boolean"))
     out += _per_axis("gamma", "N.m", "saturation bound gamma of the repetitive term (eq. 48)", (0, 0, 0), min=0.0)
-    out.append(Variable("gamma_margin", "parameter", "", "eq. 42: factor on max |tau_d|", 1.5, min=0.0))
-    out.append(Variable("gamma_floor", "parameter", "", "eq. 42: added fraction of k_0 + k_1 + k_2", 0.1, min=0.0))
+    out.append(Variable("gamma_margin", "parameter", "", "eq. 42: factor on max |tau_d|", d.gamma_margin, min=0.0))
+    out.append(Variable("gamma_floor", "parameter", "", "eq. 42: added fraction of k_0 + k_1 + k_2", d.gamma_floor, min=0.0))
     out += _per_axis("qd_offset", "rad", "desired trajectory: offset", PAPER_TARGET)
     out += _per_axis("qd_amplitude", "rad", "desired trajectory: amplitude of sin(2 pi t / T)", (0, 0, 0))
-    out.append(Variable("period", "parameter", "s", "period T of the trajectory and the resonators", 10.0, min=0.0))
+    out.append(Variable("period", "parameter", "s", "period T of the trajectory and the resonators", d.trajectory.period, min=0.0))
     out.append(Variable("enable_rc", "parameter", "", "repetitive term on", True, type="Boolean"))
     out.append(Variable("enable_virtual_force", "parameter", "", "virtual force on (ILRCI; off: ILRC)", True, type="Boolean"))
     out.append(Variable("boundary_layer", "parameter", "", "sgn(s) -> sat(s / phi) for phi > 0 (not the paper)", 0.0, min=0.0))
-    for name, descr, start in (("Qs_delta", "LQR weight on delta", 1e4), ("Qs_e", "LQR weight on e", 1.0),
-                               ("Qs_ddelta", "LQR weight on ddelta", 1.0), ("Qs_de", "LQR weight on de", 1.0),
-                               ("Rs", "LQR weight on F", 1.0)):
-        out.append(Variable(name, "parameter", "", "virtual force " + descr + " (eq. 77)", start, min=0.0))
+    for name, descr in (("Qs_delta", "LQR weight on delta"), ("Qs_e", "LQR weight on e"),
+                        ("Qs_ddelta", "LQR weight on ddelta"), ("Qs_de", "LQR weight on de"),
+                        ("Rs", "LQR weight on F")):
+        out.append(Variable(name, "parameter", "", "virtual force " + descr + " (eq. 77)",
+                            getattr(d, name), min=0.0))
     out.append(Variable("rc_leakage", "parameter", "1/s", "leakage of z_0 (not the paper)", 0.0, min=0.0))
     out.append(Variable("rc_damping", "parameter", "", "damping ratio of the resonators (not the paper)", 0.0, min=0.0))
     out.append(Variable("anti_windup", "parameter", "", "stop the RC states while saturated (not the paper)", False, type="Boolean"))
