@@ -1,0 +1,70 @@
+"""The direct engine: the paper's closed loop with the sampling the co-simulation uses."""
+
+import numpy as np
+
+import flexrobot.plant as plant
+from flexrobot.controllers import FastController, FastParams, SlowController
+from flexrobot.cosim.direct import closed_loop, paper_system
+from flexrobot.cosim.engine import coupling_report
+
+FAST = {"Rf": 1000.0}
+H = 1e-3
+
+
+def hand_loop(n, jacobi=False):
+    """Reference: controllers read y(t_k); Gauss-Seidel applies their torques over
+    [t_k, t_k+1); Jacobi applies those of the previous step (and fast reads the previous tau_ns)."""
+    slow, fast = SlowController(), FastController(FastParams(Rf=1000.0))
+    integ = plant.Integrator()
+    x = plant.INITIAL_STATE.copy()
+    tau, _ = slow.output(0.0, x[1:4], x[11:14], x[4:8], x[14:18])
+    tau_m, _ = fast.output(x, tau[0], tau[1:])
+    q0 = [x[1]]
+    for k in range(n):
+        t = k * H
+        tau_prev, tau_m_prev = tau, tau_m
+        tau, _ = slow.output(t, x[1:4], x[11:14], x[4:8], x[14:18])
+        slow.advance(H)
+        if jacobi:
+            tau_m, _ = fast.output(x, tau_prev[0], tau_prev[1:])
+            x = integ.advance(x, [tau_prev[0], *tau_m_prev], H)
+        else:
+            tau_m, _ = fast.output(x, tau[0], tau[1:])
+            x = integ.advance(x, [tau[0], *tau_m], H)
+        q0.append(x[1])
+    return np.array(q0)
+
+
+def test_gauss_seidel_samples_like_a_digital_controller():
+    r = closed_loop(0.2, H, fast=FAST, record=["plant.q_0"])
+    assert r.completed
+    np.testing.assert_array_equal(r.column("plant.q_0"), hand_loop(200))
+
+
+def test_jacobi_delays_controller_outputs_by_one_step():
+    r = closed_loop(0.2, H, fast=FAST, record=["plant.q_0"], algorithm="jacobi")
+    assert r.completed
+    np.testing.assert_array_equal(r.column("plant.q_0"), hand_loop(200, jacobi=True))
+    assert not np.array_equal(r.column("plant.q_0"), hand_loop(200))
+
+
+def test_coupling_report_states_order_and_delays():
+    comps, conns = paper_system()
+    gs = coupling_report(comps, conns, "gauss-seidel")
+    assert gs["order"] == ["slow", "fast", "plant"]
+    assert {row["delay_steps"] for row in gs["connections"]} == {0}
+    jac = {row["connection"]: row["delay_steps"] for row in coupling_report(comps, conns, "jacobi")["connections"]}
+    assert jac["plant.q_0 -> slow.q_0"] == 0
+    assert jac["slow.tau_ns1 -> fast.tau_ns1"] == 1
+    assert jac["fast.tau_m1 -> plant.tau_m1"] == 1
+    assert len(conns) == 14 + 20 + 3 + 1 + 2
+
+
+def test_diverging_run_stops_with_reason_and_keeps_results():
+    # an LQR whose poles (-7000 1/s) a 1 kHz sampled controller cannot carry
+    r = closed_loop(3.0, H, fast={"Rf": 1.0}, record=["plant.q_0", "plant.sigma_1"])
+    assert not r.completed
+    assert r.failed_component in ("plant", "slow", "fast")
+    assert "t = " in r.stop_reason
+    assert 10 < len(r.times) < 3001
+    assert np.all(np.isfinite(r.array()))
