@@ -1,0 +1,214 @@
+"""Thin pythonfmu adapter: one FMI 2.0 Co-Simulation slave over any :class:`flexrobot.plant.unit.Unit`.
+
+The model description is generated from the unit's variable declaration (names, causality,
+variability, SI units with UnitDefinitions, descriptions, start values, min/max, output
+dependencies, initial unknowns, default experiment). Value references are the declaration order.
+
+Robustness (FMI-NOTES.md): no Python exception leaves a callback. A failure (bad parameter at
+initialization, non-finite input, diverging integration, foreign flexrobot code in the process)
+is logged with ``%`` escaped, and every later ``do_step`` returns False (fmi2Discard), after which
+terminate and free are safe. The complete unit state (values and internal state) is saved by
+deep copy and serialized with pickle.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import pickle
+import sys
+import traceback
+from pathlib import Path
+from uuid import uuid1
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+
+from ..plant.unit import Unit
+from .units import UNIT_DEFINITIONS
+
+#: the flexrobot packages an FMU bundles (byte-identical in the three FMUs of one build)
+BUNDLED_PACKAGES = ("plant", "controllers", "fmus")
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+
+def code_hash(package_dirs) -> str:
+    """SHA-256 over the .py files of the given package folders (relative path and content)."""
+    digest = hashlib.sha256()
+    for name, folder in sorted(package_dirs.items()):
+        for path in sorted(Path(folder).rglob("*.py")):
+            if "__pycache__" in path.parts:
+                continue
+            digest.update(f"{name}/{path.relative_to(folder).as_posix()}\n".encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def imported_code() -> tuple[str, dict]:
+    """Hash and folders of the flexrobot packages as imported in this process."""
+    dirs = {}
+    for name in BUNDLED_PACKAGES:
+        module = sys.modules.get(f"flexrobot.{name}")
+        if module is None:
+            __import__(f"flexrobot.{name}")
+            module = sys.modules[f"flexrobot.{name}"]
+        dirs[name] = Path(module.__file__).parent
+    return code_hash(dirs), dirs
+
+
+def _variability(var) -> Fmi2Variability:
+    if var.causality == "parameter":
+        return Fmi2Variability.fixed
+    return Fmi2Variability.continuous if var.type == "Real" else Fmi2Variability.discrete
+
+
+class UnitSlave(Fmi2Slave):
+    """Base of the three slaves; a generated subclass per FMU sets UNIT, CODE_HASH, description."""
+
+    UNIT: type[Unit] = Unit
+    CODE_HASH: str = ""
+    description = ""
+    author = "flexrobot"
+    license = "MIT"
+    version = "0.1.0"
+    DEFAULT_EXPERIMENT = (0.0, 20.0, 1e-3)  # start, stop, step (s)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.unit = self.UNIT()
+        self.failure: str | None = None
+        self.start_time = 0.0
+        for var in self.UNIT.VARIABLES:
+            name = var.name
+            kwargs_ = dict(causality=getattr(Fmi2Causality, var.causality),
+                           variability=_variability(var), description=var.description,
+                           getter=(lambda n=name: self.unit.values[n]))
+            if var.causality in ("parameter", "input"):
+                kwargs_["setter"] = lambda value, n=name: self.unit.__setitem__(n, value)
+            self.register_variable(_TYPES[var.type](name, start=var.start, **kwargs_))
+        if self.CODE_HASH:
+            found, dirs = imported_code()
+            if found != self.CODE_HASH:
+                self._fail(
+                    f"the flexrobot code imported in this process ({dirs['plant'].parent}) differs "
+                    f"from the code bundled in this FMU (hash {self.CODE_HASH[:12]}, found "
+                    f"{found[:12]}): FMUs of different builds, or another flexrobot installed, "
+                    f"cannot share one process; rebuild the FMUs from the installed flexrobot")
+
+    # ---- errors ------------------------------------------------------------------------------
+    def _fail(self, reason: str) -> None:
+        if self.failure is None:
+            self.failure = reason
+        self.log(reason.replace("%", "%%"), Fmi2Status.error)
+
+    def _guard(self, action, what: str) -> bool:
+        if self.failure is not None:
+            self.log(f"{what} refused: {self.failure}".replace("%", "%%"), Fmi2Status.discard)
+            return False
+        try:
+            action()
+            return True
+        except Exception as exc:  # noqa: BLE001 - nothing may reach the host (fmi2Fatal)
+            detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+            self._fail(f"{what} failed: {detail}")
+            return False
+
+    # ---- FMI callbacks -------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.start_time = float(start_time or 0.0)
+
+    def exit_initialization_mode(self):
+        self._guard(lambda: self.unit.initialize(self.start_time), "initialization")
+
+    def do_step(self, current_time, step_size) -> bool:
+        return self._guard(lambda: self.unit.do_step(current_time, step_size),
+                           f"step at t = {current_time:.9g} s")
+
+    def _get_fmu_state(self):
+        return {"unit": self.unit.get_state(), "failure": self.failure, "start": self.start_time}
+
+    def _set_fmu_state(self, state):
+        self.unit.set_state(state["unit"])
+        self.failure, self.start_time = state["failure"], state["start"]
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state, protocol=4)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return pickle.loads(state)
+
+    # ---- model description -------------------------------------------------------------------
+    def to_xml(self, model_options=None) -> Element:
+        """modelDescription.xml from the unit's declaration."""
+        model_options = model_options or {}
+        variables = self.UNIT.VARIABLES
+        cls = type(self)  # pythonfmu's __init__ shadows these class attributes with None
+        root = Element("fmiModelDescription", dict(
+            fmiVersion="2.0", modelName=self.modelName, guid=f"{{{self.guid!s}}}",
+            description=cls.description or self.modelName, author=cls.author,
+            version=cls.version, license=cls.license,
+            generationTool="flexrobot build (pythonfmu)",
+            generationDateAndTime=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            variableNamingConvention="flat"))
+        cs = dict(modelIdentifier=self.modelName, needsExecutionTool="true",
+                  canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
+                  canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
+                  canGetAndSetFMUstate="true", canSerializeFMUstate="true")
+        cs.update({k: str(v).lower() for k, v in model_options.items() if k in cs})
+        SubElement(root, "CoSimulation", cs)
+        used = sorted({v.unit for v in variables if v.unit})
+        unit_defs = SubElement(root, "UnitDefinitions")
+        for unit in used:
+            u = SubElement(unit_defs, "Unit", dict(name=unit))
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()})
+        cats = SubElement(root, "LogCategories")
+        for name, descr in self.log_categories.items():
+            SubElement(cats, "Category", dict(name=name, description=descr))
+        start, stop, step = self.DEFAULT_EXPERIMENT
+        SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
+        mv = SubElement(root, "ModelVariables")
+        inputs = []
+        outputs = []
+        for vr, var in enumerate(variables):
+            attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
+                         causality=var.causality, variability=_variability(var).name)
+            if var.causality == "output":
+                attrs["initial"] = "calculated"
+                outputs.append((vr, var))
+            elif var.causality == "input":
+                inputs.append(vr)
+            sv = SubElement(mv, "ScalarVariable", attrs)
+            type_attrs = {}
+            if var.causality != "output":
+                type_attrs["start"] = _xml_value(var.start, var.type)
+            if var.type == "Real" and var.unit:
+                type_attrs["unit"] = var.unit
+            if var.type in ("Real", "Integer"):
+                if var.min is not None:
+                    type_attrs["min"] = _xml_value(var.min, var.type)
+                if var.max is not None:
+                    type_attrs["max"] = _xml_value(var.max, var.type)
+            SubElement(sv, var.type, type_attrs)
+        ms = SubElement(root, "ModelStructure")
+        if outputs:
+            outs = SubElement(ms, "Outputs")
+            for vr, var in outputs:
+                deps = " ".join(str(i + 1) for i in inputs) if var.depends_on_inputs else ""
+                SubElement(outs, "Unknown", dict(index=str(vr + 1), dependencies=deps))
+            init = SubElement(ms, "InitialUnknowns")
+            for vr, var in outputs:
+                SubElement(init, "Unknown", dict(index=str(vr + 1)))
+        return root
+
+
+def _xml_value(value, type_: str) -> str:
+    if type_ == "Real":
+        return f"{float(value):.17g}"
+    if type_ == "Boolean":
+        return "true" if value else "false"
+    if type_ == "Integer":
+        return str(int(value))
+    return str(value)
