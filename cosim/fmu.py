@@ -11,9 +11,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ctypes import byref
+import atexit
+from ctypes import CDLL, byref
 
-from fmpy import extract, read_model_description
+from fmpy import extract, platform as fmpy_platform, read_model_description, sharedLibraryExtension
 from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 from fmpy.logging import addLoggerProxy
@@ -41,6 +42,28 @@ _CALLBACKS.logger = fmi2.fmi2CallbackLoggerTYPE(_dispatch)
 _CALLBACKS.allocateMemory = fmi2.defaultCallbacks.allocateMemory
 _CALLBACKS.freeMemory = fmi2.defaultCallbacks.freeMemory
 addLoggerProxy(byref(_CALLBACKS))
+
+# pythonfmu binaries crash when loaded a second time in a process after being unloaded (PythonFMU
+# issue 228 and its relatives): each FMU file is extracted once per process and its binary stays
+# loaded (an anchor handle) until the process ends; every instance of it shares that copy.
+_EXTRACTED: dict[tuple, Path] = {}
+_ANCHORS: dict[Path, object] = {}
+
+
+def extracted(path: Path, model_identifier: str) -> Path:
+    """The folder this process extracted ``path`` to, with its binary pinned in memory."""
+    path = Path(path).resolve()
+    stat = path.stat()
+    key = (str(path), stat.st_mtime_ns, stat.st_size)
+    unzipdir = _EXTRACTED.get(key)
+    if unzipdir is None:
+        unzipdir = Path(extract(str(path), tempfile.mkdtemp(prefix="flexrobot_fmu_")))
+        atexit.register(shutil.rmtree, unzipdir, True)
+        _EXTRACTED[key] = unzipdir
+        binary = unzipdir / "binaries" / fmpy_platform / (model_identifier + sharedLibraryExtension)
+        if binary.is_file():
+            _ANCHORS[unzipdir] = CDLL(str(binary))
+    return unzipdir
 
 
 class FMUError(ValueError):
@@ -77,17 +100,16 @@ def variable_infos(md) -> dict:
 
 
 class FMUComponent:
-    """One instance of an FMU file (extracted once per component)."""
+    """One instance of an FMU file (extracted once per process, see extracted())."""
 
-    def __init__(self, name: str, path: Path | str, unzipdir: Path | str | None = None):
+    def __init__(self, name: str, path: Path | str):
         self.name = name
         self.path = Path(path)
         self.md = load_description(self.path)
         self.variables = variable_infos(self.md)
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values() if v.causality == "output")
         self._vars = {v.name: v for v in self.md.modelVariables}
-        self._own_dir = unzipdir is None
-        self.unzipdir = Path(unzipdir) if unzipdir else Path(extract(str(self.path), tempfile.mkdtemp(prefix="flexrobot_fmu_")))
+        self.unzipdir = extracted(self.path, self.md.coSimulation.modelIdentifier)
         self.fmu: fmi2.FMU2Slave | None = None
         self.messages: list[str] = []
         self._dead = False
@@ -184,7 +206,5 @@ class FMUComponent:
                 fmu.terminate()
             except FMICallException:
                 pass
-            fmu.freeInstance()
+            fmu.freeInstance()  # the binary stays loaded through its anchor (see extracted())
         _SINKS.pop(self.name, None)
-        if self._own_dir:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)

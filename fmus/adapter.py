@@ -14,6 +14,7 @@ deep copy and serialized with pickle.
 from __future__ import annotations
 
 import datetime
+import functools
 import hashlib
 import pickle
 import sys
@@ -45,8 +46,10 @@ def code_hash(package_dirs) -> str:
     return digest.hexdigest()
 
 
+@functools.lru_cache(maxsize=1)
 def imported_code() -> tuple[str, dict]:
-    """Hash and folders of the flexrobot packages as imported in this process."""
+    """Hash and folders of the flexrobot packages as imported in this process (computed once:
+    the imported code cannot change, while its files may be deleted by the host)."""
     dirs = {}
     for name in BUNDLED_PACKAGES:
         module = sys.modules.get(f"flexrobot.{name}")
