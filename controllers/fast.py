@@ -31,14 +31,20 @@ from .trajectory import PAPER_TARGET
 
 @dataclass(frozen=True)
 class FastParams:
-    """Gains and switches of the fast controller (K_c is the paper's; the LQR weights are ours)."""
+    """Gains and switches of the fast controller (K_c is the paper's; the LQR weights are ours).
+
+    Default weights Q_f = diag(1, 1, 1000, 1000, 1, 1), R_f = 100 I: the search of
+    docs/reproduction.md (bench/study.py, experiment "lqr"); Q_f = R_f = I gives poles near
+    -7000 1/s that a 1 kHz sampled controller cannot carry, R_f = 1000 leaves the compensated
+    joint mode (about 230 rad/s) unstable in closed loop with the slow controller.
+    """
 
     K_c: tuple = (104.0, 88.0)
     Qf_base: float = 1.0
     Qf_dbase: float = 1.0
-    Qf_joint: float = 1.0
+    Qf_joint: float = 1000.0
     Qf_djoint: float = 1.0
-    Rf: float = 1.0
+    Rf: float = 100.0
     enable_fast: bool = True
     enable_compensation: bool = True
     design_pose: tuple = PAPER_TARGET

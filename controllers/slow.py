@@ -75,7 +75,7 @@ class SlowParams:
     boundary_layer: float = 0.0
     Qs_delta: float = 1.0e4
     Qs_e: float = 1.0
-    Qs_ddelta: float = 1.0
+    Qs_ddelta: float = 300.0
     Qs_de: float = 1.0
     Rs: float = 1.0
     rc_leakage: float = 0.0
