@@ -11,7 +11,8 @@ import numpy as np
 from ..controllers.units import FastUnit, SlowUnit
 from ..plant.plantunit import PlantUnit
 from ..plant.unit import Unit, UnitError
-from .engine import ComponentError, Connection, Master, RunResult, VarInfo
+from .engine import ComponentError, Master, RunResult, VarInfo, connect_by_name
+from .paper import PAPER_COMPONENTS, PAPER_WIRING
 
 #: built-in units by FMU model identifier (DESIGN.md)
 UNITS = {"FlexibleSpaceRobot": PlantUnit, "SlowRLC": SlowUnit, "FastLQR": FastUnit}
@@ -61,26 +62,6 @@ class UnitComponent:
 
     def terminate(self) -> None:
         pass
-
-
-def connect_by_name(components: dict, pairs) -> list[Connection]:
-    """For each (src, dst) pair, connect every output of src to the same-named input of dst."""
-    out = []
-    for src, dst in pairs:
-        inputs = {n for n, v in components[dst].variables.items() if v.causality == "input"}
-        for name, v in components[src].variables.items():
-            if v.causality == "output" and name in inputs:
-                out.append(Connection(src, name, dst, name))
-    return out
-
-
-#: The paper's closed loop: plant -> slow, plant -> fast, slow -> fast, slow -> plant (tau_0),
-#: fast -> plant (tau_m), all by name.
-PAPER_WIRING = (("plant", "slow"), ("plant", "fast"), ("slow", "fast"), ("slow", "plant"), ("fast", "plant"))
-
-
-#: instance name -> model identifier of the paper's closed loop
-PAPER_COMPONENTS = {"plant": "FlexibleSpaceRobot", "slow": "SlowRLC", "fast": "FastLQR"}
 
 
 def unit_component(name: str, model_identifier: str) -> UnitComponent:

@@ -78,6 +78,17 @@ class Connection:
         return f"{self.src}.{self.output} -> {self.dst}.{self.input}"
 
 
+def connect_by_name(components: dict, pairs) -> list[Connection]:
+    """For each (src, dst) pair, connect every output of src to the same-named input of dst."""
+    out = []
+    for src, dst in pairs:
+        inputs = {n for n, v in components[dst].variables.items() if v.causality == "input"}
+        for name, v in components[src].variables.items():
+            if v.causality == "output" and name in inputs:
+                out.append(Connection(src, name, dst, name))
+    return out
+
+
 def step_order(components: dict, connections: list[Connection]) -> list[str]:
     """Gauss-Seidel order: samplers in topological order of their mutual connections (by name
     where free), then the state components. A feedthrough loop among samplers is an error."""

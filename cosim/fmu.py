@@ -157,7 +157,7 @@ class FMUComponent:
             elif type_ == "Boolean":
                 self._call("setBoolean", fmu.setBoolean, vrs, [bool(v) for v in vals])
             elif type_ == "String":
-                self._call("setString", fmu.setString, vrs, [str(v).encode() for v in vals])
+                self._call("setString", fmu.setString, vrs, [str(v) for v in vals])
 
     # ---- component protocol ----------------------------------------------------------------------
     def setup(self, start_values: dict, t0: float, t_end: float) -> None:

@@ -1,0 +1,128 @@
+"""The three FMUs as black boxes: model descriptions, validation, fresh-process runs, state,
+robustness, other hosts, and the closed loop against the direct engine."""
+
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from flexrobot.cosim.direct import closed_loop
+from flexrobot.fmus import FMU_UNITS
+
+MIDS = list(FMU_UNITS)
+
+
+@pytest.mark.parametrize("mid", MIDS)
+def test_model_description_validates_and_matches_declaration(fmu_dir, mid):
+    import importlib
+
+    path = str(fmu_dir / f"{mid}.fmu")
+    assert validate_fmu(path) == []
+    md = read_model_description(path, validate=True)
+    assert md.coSimulation.modelIdentifier == mid
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    module, cls, _ = FMU_UNITS[mid]
+    unit = getattr(importlib.import_module(module), cls)
+    declared = {v.name: v for v in unit.VARIABLES}
+    assert [v.name for v in md.modelVariables] == list(declared)
+    units = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        d = declared[v.name]
+        assert (v.causality, v.description) == (d.causality, d.description)
+        assert (v.unit or "") == (d.unit if d.type == "Real" else "")
+        if d.unit and d.type == "Real":
+            assert d.unit in units
+        if d.causality != "output":
+            assert v.start is not None
+    outputs = {u.variable.name: u for u in md.outputs}
+    for name, u in outputs.items():
+        fed = {dep.name for dep in u.dependencies}
+        expected = {n for n, d in declared.items() if d.causality == "input"} if declared[name].depends_on_inputs else set()
+        assert fed == expected
+    assert float(md.defaultExperiment.stepSize) == 1e-3
+
+
+def test_fmus_bundle_identical_code_under_the_flexrobot_namespace(fmu_dir):
+    contents = {}
+    for mid in MIDS:
+        with zipfile.ZipFile(fmu_dir / f"{mid}.fmu") as z:
+            contents[mid] = {n: z.read(n) for n in z.namelist() if n.startswith("resources/flexrobot/")}
+            scripts = [n for n in z.namelist() if n.startswith("resources/") and n.endswith(".py") and n.count("/") == 1]
+            assert scripts == [f"resources/flexrobot_fmu_{mid}.py"]
+    first = contents[MIDS[0]]
+    assert any(n.endswith("plant/model.py") for n in first)
+    assert all(c == first for c in contents.values())
+    assert not any(n.startswith("resources/plant") for n in first)
+
+
+def test_closed_loop_through_fmus_equals_direct_engine(run_worker):
+    out = run_worker("closed_loop")
+    assert "flexrobot_fmu_" in out["bundled_from"]  # the FMUs ran their own copy
+    for algorithm, key in (("gauss-seidel", "gs"), ("jacobi", "jacobi")):
+        fmu = out[key]
+        assert fmu["completed"], fmu["reason"]
+        direct = closed_loop(0.3, 1e-3, fast={"Rf": 1000.0}, record=fmu["columns"], algorithm=algorithm)
+        a, b = np.array(fmu["data"]), direct.array()
+        assert a.shape == b.shape == (301, len(fmu["columns"]))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        assert np.ptp(a[:, 0]) > 1e-3  # the loop moved
+
+
+@pytest.mark.parametrize("mid", ["FlexibleSpaceRobot", "SlowRLC"])
+def test_state_save_step_restore_step_is_bitwise(run_worker, mid):
+    s = run_worker("fmpy")[f"state_{mid}"]
+    assert s["moved"]
+    assert s["again"] == s["first"]
+    assert s["serial"] == s["first"]
+
+
+@pytest.mark.parametrize("case", ["nan_input", "bad_parameter", "percent_in_message", "diverging",
+                                  "slow_bad_gain", "fast_inf_input"])
+def test_failures_discard_and_instance_stays_usable(run_worker, case):
+    r = run_worker("fmpy")[case]
+    assert r["status"] == "discard"
+    assert r["terminated"]
+    if case == "diverging":
+        assert r["step"] > 0  # it ran until the state overflowed
+
+
+def test_two_instances_of_one_fmu_do_not_interfere(run_worker):
+    twins = run_worker("fmpy")["twins"]
+    assert twins["together"] == twins["alone"]
+    assert twins["together"][0] != twins["together"][1]
+
+
+def test_fmus_load_and_step_in_libcosim(run_worker):
+    out = run_worker("libcosim")
+    for mid in MIDS:
+        assert out[mid]["ok"]
+    assert out["FlexibleSpaceRobot"]["value"] == pytest.approx(1.9, abs=1e-9)  # at rest, no input
+    assert abs(out["SlowRLC"]["value"]) > 1.0  # tracking error drives tau_0
+
+
+def test_fmus_load_and_step_in_ecos(run_worker):
+    out = run_worker("ecos")
+    for mid in MIDS:
+        assert out[mid]["time"] == pytest.approx(0.1)
+    assert out["FlexibleSpaceRobot"]["value"] == pytest.approx(1.9, abs=1e-9)
+    assert abs(out["SlowRLC"]["value"]) > 1.0
+
+
+def test_cli_build_and_check(tmp_path):
+    cli = [sys.executable, "-m", "flexrobot.cosim.cli"]
+    proc = subprocess.run(cli + ["build", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    for mid in MIDS:
+        proc = subprocess.run(cli + ["check", str(tmp_path / f"{mid}.fmu")], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "all checks passed" in proc.stdout and "FAIL" not in proc.stdout
+    bad = tmp_path / "broken.fmu"
+    bad.write_text("not a zip")
+    proc = subprocess.run(cli + ["check", str(bad)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    assert "FAIL" in proc.stdout and "not a valid FMU" in proc.stdout
+    assert "Traceback" not in proc.stderr
