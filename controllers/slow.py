@@ -127,7 +127,8 @@ def desired_torque(params: SlowParams, t) -> np.ndarray:
 def gamma_eq42(params: SlowParams, samples: int = 200) -> np.ndarray:
     """The saturation bounds of eq. 42 (see SlowParams)."""
     T = params.trajectory.period
-    tau_d = desired_torque(params, np.linspace(0.0, T, samples, endpoint=False))
+    times = [0.0] if params.trajectory.is_constant else np.linspace(0.0, T, samples, endpoint=False)
+    tau_d = desired_torque(params, times)
     k_sum = np.add(np.add(params.K_0, params.K_1), params.K_2)
     return params.gamma_margin * np.abs(tau_d).max(axis=0) + params.gamma_floor * k_sum
 

@@ -40,6 +40,61 @@ def _check(args) -> int:
     return 1 if failed else 0
 
 
+def _run(args) -> int:
+    from .run import run_scenario
+    from .scenario import ScenarioError, load_scenario
+
+    overrides = {}
+    for item in args.set or []:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE, e.g. slow.Qs_ddelta=300")
+        overrides[key] = _parse_value(value)
+    try:
+        if args.explain:
+            return _explain(load_scenario(args.scenario, overrides), args)
+        name = load_scenario(args.scenario, overrides).name
+        out = args.out or Path("results") / name
+        summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
+                               fmu_dir=args.fmu_dir, progress=not args.quiet)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from exc
+    status = "completed" if summary["completed"] else f"stopped: {summary['stop_reason']}"
+    print(f"{summary['scenario']}: {status} (t = {summary['t_end']:g} s, {summary['steps']} steps, "
+          f"{summary['wall_time_s']:.2f} s wall, engine {summary['engine']})")
+    m = summary["metrics"]
+    if "final_error" in m:
+        print("  final error [base, joint 1, joint 2]: " + ", ".join(f"{e:.3g}" for e in m["final_error"]) + " rad")
+    for c in summary["checks"]:
+        print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['name']}: {c['detail']}")
+    print(f"  results in {out}/")
+    return 0 if summary["passed"] else 1
+
+
+def _explain(scenario, args) -> int:
+    from .run import _components
+    from .engine import coupling_report
+
+    comps = _components(scenario, args.engine, args.fmu_dir)
+    report = coupling_report(comps, scenario.connections, scenario.algorithm)
+    print(f"{scenario.name}: {report['algorithm']}, evaluation order: {' -> '.join(report['order'])}")
+    for row in report["connections"]:
+        print(f"  {row['connection']}: delay {row['delay_steps']} step(s)")
+    return 0
+
+
+def _parse_value(text: str):
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="flexrobot",
@@ -53,6 +108,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="check one FMU on its own")
     p.add_argument("fmu", type=Path, help="an FMI 2.0 Co-Simulation FMU file")
     p.set_defaults(func=_check)
+    p = sub.add_parser("run", help="run a scenario file")
+    p.add_argument("scenario", type=Path, help="a scenario file (TOML)")
+    p.add_argument("--out", type=Path, help="results folder (default results/<scenario name>)")
+    p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
+                   help="fmpy: the FMUs (default); direct: the same units in-process")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a parameter or key, e.g. slow.Qs_ddelta=300 or experiment.stop_time=5")
+    p.add_argument("--explain", action="store_true", help="print the evaluation order and each connection's delay, and stop")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
     return parser
 
 

@@ -169,17 +169,18 @@ class Master:
         self.record_every = max(1, int(record_every))
         self.events = sorted(events, key=lambda e: e[0])
         self.progress = progress
-        # Per component: the outputs read after each step (connected or recorded), and its inputs
-        # as (positions in the source's output list).
+        # Per component: the outputs read after every step (connected) and those read only when a
+        # row is recorded, and its inputs as (source, position in the source's output list).
         needed = {n: [] for n in components}
         for c in self.connections:
             if c.output not in needed[c.src]:
                 needed[c.src].append(c.output)
+        self.read = {n: list(v) for n, v in needed.items()}
         for r in self.record:
             comp, var = r.split(".", 1)
             if var not in needed[comp]:
                 needed[comp].append(var)
-        self.read = needed
+        self.read_all = needed
         self.inputs = {n: ([], []) for n in components}  # names, [(src, index)]
         for c in self.connections:
             names, srcs = self.inputs[c.dst]
@@ -198,10 +199,16 @@ class Master:
         if names:
             self.components[name].set_inputs(names, values)
 
-    def _read(self, name, outs, t):
-        values = self.components[name].get_outputs(self.read[name])
+    def _read(self, name, outs, t, all_=True):
+        """Read the component's outputs into outs[name]: all of them on recording steps, else the
+        connected ones (a prefix of the full list, so positions stay valid)."""
+        names = self.read_all[name] if all_ else self.read[name]
+        if not names:
+            outs[name] = []
+            return
+        values = self.components[name].get_outputs(names)
         if not math.isfinite(math.fsum(values)):  # one test for all; find the culprit if any
-            for v, var in zip(values, self.read[name]):
+            for v, var in zip(values, names):
                 if not math.isfinite(v):
                     raise ComponentError(name, t, f"output {var} = {v!r} is not finite")
         outs[name] = values
@@ -237,21 +244,22 @@ class Master:
                     _, comp, var, value = events[ev]
                     comps[comp].set_inputs([var], [value])
                     ev += 1
+                rec = (k + 1) % self.record_every == 0
                 if jacobi:
                     for name in order:
                         self._exchange(name, outs, t)
                     for name in order:
                         comps[name].do_step(t, h)
                     for name in order:
-                        self._read(name, outs, t + h)
+                        self._read(name, outs, t + h, rec)
                 else:
                     for name in order:
                         self._exchange(name, outs, t)
                         comps[name].do_step(t, h)
-                        self._read(name, outs, t + h)
+                        self._read(name, outs, t + h, rec)
                 result.steps = k + 1
                 result.t_end = t0 + (k + 1) * h
-                if (k + 1) % self.record_every == 0:
+                if rec:
                     self._snapshot(result, outs, result.t_end)
                 if self.progress is not None:
                     self.progress(k + 1, n_steps)

@@ -146,8 +146,36 @@ class FMUComponent:
             plan = self._refs[key] = list(by_type.items())
         return plan
 
+    def _real_arrays(self, names):
+        """Preallocated (value references, values) ctypes arrays when all names are Reals."""
+        key = ("real",) + tuple(names)
+        arrays = self._refs.get(key)
+        if arrays is None:
+            plan = self._plan(names)
+            if len(plan) != 1 or plan[0][0] != "Real":
+                arrays = False
+            else:
+                n = len(names)
+                arrays = ((fmi2.fmi2ValueReference * n)(*plan[0][1][0]), (fmi2.fmi2Real * n)(), n)
+            self._refs[key] = arrays
+        return arrays
+
+    def _status(self, what, status):
+        if status > 1:  # worse than fmi2Warning
+            self._dead = self._dead or status >= 3
+            exc = FMICallException(function=what, status=status)
+            raise ComponentError(self.name, self._t, f"{what} failed: {self._reason(exc)}")
+
     def _set(self, names, values):
         fmu = self.fmu
+        arrays = self._real_arrays(names)
+        if arrays:  # the hot path: one raw fmi2SetReal on preallocated arrays
+            if self._dead:
+                raise ComponentError(self.name, self._t, "setReal: instance unusable after an earlier error")
+            vrs, vals, n = arrays
+            vals[:] = values
+            self._status("setReal", self._raw_set(fmu.component, vrs, n, vals))
+            return
         for type_, (vrs, idx) in self._plan(names):
             vals = [values[i] for i in idx]
             if type_ == "Real":
@@ -171,6 +199,9 @@ class FMUComponent:
         except Exception as exc:
             self.fmu = None
             raise ComponentError(self.name, t0, f"instantiate failed: {exc}") from exc
+        # the raw C functions (fmpy has set their argument types), called on the hot path
+        dll = self.fmu.dll
+        self._raw_set, self._raw_get, self._raw_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
         self._call("setupExperiment", self.fmu.setupExperiment, None, t0, None)
         if start_values:
             names = list(start_values)
@@ -184,9 +215,14 @@ class FMUComponent:
         self._set(names, values)
 
     def get_outputs(self, names) -> list:
+        arrays = self._real_arrays(names)
+        if arrays:
+            if self._dead:
+                raise ComponentError(self.name, self._t, "getReal: instance unusable after an earlier error")
+            vrs, vals, n = arrays
+            self._status("getReal", self._raw_get(self.fmu.component, vrs, n, vals))
+            return vals[:]
         plan = self._plan(names)
-        if len(plan) == 1 and plan[0][0] == "Real":
-            return self._call("getReal", self.fmu.getReal, plan[0][1][0])
         out = [0.0] * len(names)
         getters = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
                    "Enumeration": self.fmu.getInteger, "Boolean": self.fmu.getBoolean}
@@ -197,7 +233,9 @@ class FMUComponent:
 
     def do_step(self, t: float, h: float) -> None:
         self._t = t
-        self._call("doStep", self.fmu.doStep, t, h)
+        if self._dead:
+            raise ComponentError(self.name, t, "doStep: instance unusable after an earlier error")
+        self._status("doStep", self._raw_step(self.fmu.component, t, h, fmi2.fmi2True))
 
     def terminate(self) -> None:
         fmu, self.fmu = self.fmu, None

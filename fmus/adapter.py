@@ -80,6 +80,7 @@ class UnitSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.unit = self.UNIT()
+        self._names = [v.name for v in self.UNIT.VARIABLES]  # by value reference
         self.failure: str | None = None
         self.start_time = 0.0
         for var in self.UNIT.VARIABLES:
@@ -116,6 +117,16 @@ class UnitSlave(Fmi2Slave):
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
             self._fail(f"{what} failed: {detail}")
             return False
+
+    # ---- values: the hot path of every co-simulation step --------------------------------------
+    def get_real(self, vrs):
+        values, names = self.unit.values, self._names
+        return [float(values[names[vr]]) for vr in vrs]
+
+    def set_real(self, vrs, values):
+        store, names = self.unit.values, self._names
+        for vr, value in zip(vrs, values):
+            store[names[vr]] = float(value)
 
     # ---- FMI callbacks -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
