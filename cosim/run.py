@@ -138,9 +138,10 @@ def evaluate_checks(scenario: Scenario, result: RunResult, signals: dict) -> lis
         sel = np.ones(len(times), bool) if c.window is None else (times >= c.window[0] - 1e-12) & (times <= c.window[1] + 1e-12)
         value = _stat(series[sel], c.stat)
         ok = math.isfinite(value) and (c.max is None or value <= c.max) and (c.min is None or value >= c.min)
-        if not result.completed and (c.window is None or result.t_end < c.window[1] - 1e-12):
-            ok = False
-            note = f"; the run stopped at t = {result.t_end:g} s"
+        if c.window is not None and c.window[1] > scenario.stop_time + 1e-12:
+            ok, note = False, f"; the window ends after stop_time = {scenario.stop_time:g} s"
+        elif not result.completed and (c.window is None or result.t_end < c.window[1] - 1e-12):
+            ok, note = False, f"; the run stopped at t = {result.t_end:g} s"
         else:
             note = ""
         limits = " and ".join(x for x in (f">= {c.min:g}" if c.min is not None else "",

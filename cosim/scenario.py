@@ -242,14 +242,14 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
     from .fmu import FMUError, load_description, variable_infos
 
     if isinstance(source, dict):
-        raw, name, base = source, "<scenario>", Path.cwd()
+        raw, origin, base = source, "<scenario>", Path.cwd()
     else:
         path = Path(source)
-        raw, name, base = read_toml(path), str(path), path.resolve().parent
+        raw, origin, base = read_toml(path), str(path), path.resolve().parent
     data = apply_overrides(raw, overrides)
     problems = _schema_problems(data)
     if problems:
-        raise ScenarioError(name, problems)
+        raise ScenarioError(origin, problems)
 
     ex = data["experiment"]
     t0, t1, h = float(ex.get("start_time", 0.0)), float(ex["stop_time"]), float(ex["step_size"])
@@ -418,17 +418,17 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
         elif ref[-1:] not in ("0", "1", "2") or len(ref) != len("tracking_error_0"):
             problems.append(f"checks[{i}].variable: {ref!r}: tracking errors are tracking_error_0, _1, _2")
         window = tuple(c["window"]) if "window" in c else None
-        if window and not (t0 <= window[0] < window[1] <= t1 + 1e-12):
-            problems.append(f"checks[{i}].window: {list(window)} is not inside [{t0}, {t1}]")
+        if window and not (t0 <= window[0] < window[1]):
+            problems.append(f"checks[{i}].window: {list(window)} must be [t_a, t_b] with {t0} <= t_a < t_b")
         checks.append(Check(name, ref, c["stat"], window, c.get("max"), c.get("min")))
 
     if problems:
-        raise ScenarioError(name, problems)
+        raise ScenarioError(origin, problems)
     return Scenario(
         name=data["name"], description=data.get("description", ""), start_time=t0, stop_time=t1,
         step_size=h, algorithm=ex.get("algorithm", "gauss-seidel"), components=comps,
         connections=connections, record=record, record_every=int(round(every)), events=events,
-        checks=checks, source=name, data=data)
+        checks=checks, source=origin, data=data)
 
 
 def _type_ok(type_: str, value) -> bool:

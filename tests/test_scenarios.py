@@ -1,0 +1,139 @@
+"""Scenario files: every shipped scenario passes its own checks; both engines agree; bad input
+gets a clear message naming the file, the key and the reason."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexrobot.cosim.run import run_scenario
+from flexrobot.cosim.scenario import ScenarioError, load_scenario, read_toml
+
+SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.toml"))
+PAPER = next(p for p in SCENARIOS if p.stem == "paper-ilrci")
+CLI = [sys.executable, "-m", "flexrobot.cosim.cli"]
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_shipped_scenario_passes_its_checks_through_the_fmus(path, fmu_dir, tmp_path):
+    summary = run_scenario(path, out_dir=tmp_path, fmu_dir=fmu_dir)
+    failed = [c for c in summary["checks"] if not c["passed"]]
+    assert summary["checks"], "every shipped scenario encodes what it shows"
+    assert summary["passed"], failed or summary["stop_reason"]
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert written["scenario"] == path.stem == summary["scenario"]
+    assert (tmp_path / "results.csv").stat().st_size > 1000
+    assert any(f.endswith(".png") for f in written["files"])
+
+
+def test_engines_agree_and_results_have_the_design_format(fmu_dir, tmp_path):
+    short = {"experiment.stop_time": 0.5}
+    a = run_scenario(PAPER, short, out_dir=tmp_path / "fmpy", fmu_dir=fmu_dir, plots=False)
+    b = run_scenario(PAPER, short, out_dir=tmp_path / "direct", engine="direct", plots=False)
+    ra = np.loadtxt(tmp_path / "fmpy" / "results.csv", delimiter=",", skiprows=1)
+    rb = np.loadtxt(tmp_path / "direct" / "results.csv", delimiter=",", skiprows=1)
+    assert ra.shape == rb.shape == (51, ra.shape[1])
+    np.testing.assert_allclose(ra, rb, rtol=0, atol=1e-12)
+    header = (tmp_path / "fmpy" / "results.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "plant.q_0" in header and "slow.tau_0" in header and "fast.tau_m1" in header
+    for key in ("scenario", "completed", "stop_reason", "t_end", "wall_time_s", "metrics"):
+        assert key in a
+    m = a["metrics"]
+    assert len(m["final_error"]) == 3 and len(m["rms_error"]) == 3
+    assert len(m["peak_tau_oj"]) == 3 and len(m["peak_tau_m"]) == 2
+    assert set(m["peak_deformation"]) == {"q_b", "sigma_1", "sigma_2", "delta_11", "delta_12", "delta_21", "delta_22"}
+    assert a["metrics"]["final_error"] == pytest.approx(b["metrics"]["final_error"], abs=1e-12)
+    assert a["coupling"]["order"] == ["slow", "fast", "plant"]
+
+
+def test_overrides_equal_the_ablation_file():
+    short = {"experiment.stop_time": 1.0}
+    by_override = run_scenario(PAPER, {**short, "slow.enable_rc": False}, engine="direct")
+    ablation = run_scenario(PAPER.with_name("ablation-no-rc.toml"), short, engine="direct")
+    assert by_override["metrics"] == ablation["metrics"]
+    assert run_scenario(PAPER, short, engine="direct")["metrics"] != ablation["metrics"]
+
+
+def test_diverging_run_keeps_its_results(tmp_path):
+    summary = run_scenario(PAPER.with_name("paper-ilrci-10ms.toml"), out_dir=tmp_path, engine="direct")
+    assert not summary["completed"] and summary["passed"]
+    assert summary["failed_component"] in ("plant", "slow", "fast")
+    assert "t = " in summary["stop_reason"]
+    rows = np.loadtxt(tmp_path / "results.csv", delimiter=",", skiprows=1)
+    assert 3 < len(rows) < 100 and np.all(np.isfinite(rows))
+
+
+def _write(tmp_path, text, name="bad.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+BASE = PAPER.read_text()
+
+
+@pytest.mark.parametrize("edit,expected", [
+    (lambda s: s.replace('name = "paper-ilrci"', 'name = "x"\ncolour = "red"'), r"\(top level\): unknown key 'colour'"),
+    (lambda s: s.replace('to = "plant.*"', 'to = "plnt.*"'), r"connections\[2\].to: unknown component 'plnt' \(did you mean 'plant'\?\)"),
+    (lambda s: s + '\n[[connections]]\nfrom = "plant.q_00"\nto = "slow.q_0"\n', r"plant has no output 'q_00' \(did you mean 'q_0'"),
+    (lambda s: s + '\n[[connections]]\nfrom = "slow.tau_0"\nto = "fast.tau_m1"\n', r"fast.tau_m1 is an output, not an input \(an output cannot be connected to an output\)"),
+    (lambda s: s + '\n[[connections]]\nfrom = "plant.q_1"\nto = "slow.q_0"\n', r"input slow.q_0 is fed twice \(also by plant.q_0\)"),
+    (lambda s: s.replace("step_size = 0.001", "step_size = 0.0007"), r"experiment.step_size: 0.0007 does not divide the interval"),
+    (lambda s: s.replace("interval = 0.01", "interval = 0.0105"), r"output.interval: 0.0105 is not a multiple"),
+    (lambda s: s.replace('fmu = "FastLQR"', 'fmu = "missing/FastLQR.fmu"'), r"components.fast.fmu: .*no such FMU file"),
+    (lambda s: s.replace('fmu = "FastLQR"', 'fmu = "FastLQRR"'), r"neither a built-in FMU .* \(did you mean 'FastLQR'\?\)"),
+    (lambda s: s.replace("Rf = 100.0", "Rff = 100.0"), r"components.fast.parameters.Rff: FastLQR has no variable 'Rff' \(did you mean 'Rf'"),
+    (lambda s: s.replace("Rf = 100.0", 'Rf = "big"'), r"components.fast.parameters.Rf: 'big' is not a valid Real value"),
+    (lambda s: s + '\n[[events]]\ntime = 1.0\nvariable = "plant.tau_0"\nvalue = 1.0\n', r"events\[0\].variable: plant.tau_0 is connected \(from slow.tau_0\)"),
+    (lambda s: s + '\n[[checks]]\nvariable = "plant.q_0"\nstat = "median"\nmax = 1.0\n', r"checks\[\d+\]"),
+])
+def test_bad_scenario_names_file_key_and_reason(tmp_path, edit, expected):
+    path = _write(tmp_path, edit(BASE))
+    with pytest.raises(ScenarioError, match=expected) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_invalid_fmu_file_and_every_problem_collected(tmp_path):
+    broken = _write(tmp_path, "not a zip", "broken.fmu")
+    text = BASE.replace('fmu = "FastLQR"', f'fmu = "{broken.name}"').replace("step_size = 0.001", "step_size = 0.0007")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, text))
+    problems = info.value.problems
+    assert any("not a valid FMU" in p for p in problems)
+    assert any("does not divide" in p for p in problems)
+
+
+def test_malformed_toml_is_one_error_line_without_traceback(tmp_path):
+    path = _write(tmp_path, "name = \n[experiment")
+    proc = subprocess.run(CLI + ["run", str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"error: {path}: not valid TOML")
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_cli_run_explain_and_exit_codes(tmp_path):
+    proc = subprocess.run(CLI + ["run", str(PAPER), "--explain", "--engine", "direct"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0
+    assert "evaluation order: slow -> fast -> plant" in proc.stdout
+    assert "plant.q_0 -> slow.q_0: delay 0 step(s)" in proc.stdout
+    # a check that fails makes the run exit 1, with the results written
+    out = tmp_path / "r"
+    proc = subprocess.run(CLI + ["run", str(PAPER), "--engine", "direct", "--quiet", "--out", str(out),
+                                 "--set", "experiment.stop_time=16", "--set", "slow.K0_2=0.0"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "FAIL" in proc.stdout and (out / "results.csv").is_file()
+    proc = subprocess.run(CLI + ["run", str(PAPER), "--set", "fast.Rf"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: --set 'fast.Rf': expected KEY=VALUE")
+
+
+def test_scenario_toml_round_trip_keeps_the_design_skeleton():
+    data = read_toml(PAPER)
+    assert set(data) >= {"name", "description", "experiment", "components", "connections", "output"}
+    assert {c["fmu"] for c in data["components"].values()} == {"FlexibleSpaceRobot", "SlowRLC", "FastLQR"}
+    sc = load_scenario(PAPER)
+    assert len(sc.connections) == 40 and sc.record_every == 10 and sc.n_steps == 20000
