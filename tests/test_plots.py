@@ -7,7 +7,6 @@ import warnings
 import numpy as np
 import pytest
 
-pytest.importorskip("matplotlib")
 
 from flexrobot.cosim.plots import plot_results  # noqa: E402
 from flexrobot.cosim import plots  # noqa: E402
