@@ -56,7 +56,7 @@ def _run(args) -> int:
         name = load_scenario(args.scenario, overrides).name
         out = args.out or Path("results") / name
         summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
-                               fmu_dir=args.fmu_dir, progress=not args.quiet)
+                               fmu_dir=args.fmu_dir, progress=not args.quiet and sys.stderr.isatty())
     except ScenarioError as exc:
         raise UsageError(str(exc)) from exc
     status = "completed" if summary["completed"] else f"stopped: {summary['stop_reason']}"

@@ -18,14 +18,20 @@ from .paper import PAPER_COMPONENTS, PAPER_WIRING
 UNITS = {"FlexibleSpaceRobot": PlantUnit, "SlowRLC": SlowUnit, "FastLQR": FastUnit}
 
 
+def unit_variables(unit_class) -> dict:
+    """name -> VarInfo of a unit's declaration (parameters are fixed, as in its FMU)."""
+    return {v.name: VarInfo(v.name, v.causality, v.type, v.unit, v.depends_on_inputs,
+                            "fixed" if v.causality == "parameter" else "continuous")
+            for v in unit_class.VARIABLES}
+
+
 class UnitComponent:
     """A Unit as a master component."""
 
     def __init__(self, name: str, unit_class: type[Unit]):
         self.name = name
         self.unit_class = unit_class
-        self.variables = {v.name: VarInfo(v.name, v.causality, v.type, v.unit, v.depends_on_inputs)
-                          for v in unit_class.VARIABLES}
+        self.variables = unit_variables(unit_class)
         self.is_sampler = any(v.depends_on_inputs for v in unit_class.VARIABLES)
         self.unit: Unit | None = None
         self._t0 = 0.0

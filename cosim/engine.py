@@ -48,6 +48,7 @@ class VarInfo:
     type: str = "Real"
     unit: str = ""
     depends_on_inputs: bool = False
+    variability: str = ""  #: FMI variability ("fixed", "tunable", "continuous", ...)
 
 
 class Component(Protocol):

@@ -95,7 +95,7 @@ def variable_infos(md) -> dict:
         else:
             deps[unknown.variable.name] = any(d.causality == "input" for d in unknown.dependencies)
     return {v.name: VarInfo(v.name, v.causality, v.type, v.unit or (v.declaredType.unit if v.declaredType else "") or "",
-                            deps.get(v.name, v.causality == "output"))
+                            deps.get(v.name, v.causality == "output"), v.variability or "")
             for v in md.modelVariables}
 
 

@@ -6,8 +6,8 @@ The skeleton is fixed by DESIGN.md (name, description, [experiment], [components
 * connections by pattern: ``from = "plant.*"``, ``to = ["slow.*", "fast.*"]`` connects every
   output of ``plant`` to the same-named input of ``slow`` and of ``fast`` (``*`` and ``?`` match
   as in shell patterns; every output matched must find at least one input);
-* [[events]]: ``time``, ``variable = "<instance>.<input>"``, ``value``: set an unconnected input at
-  that time (applied before the step that starts there);
+* [[events]]: ``time``, ``variable = "<instance>.<variable>"``, ``value``: set an unconnected input
+  or a tunable parameter at that time (applied before the step that starts there);
 * [[checks]]: ``variable`` (a recorded variable, or ``tracking_error_<i>`` = qd_i - q_i),
   ``stat`` ("final", "max_abs", "rms", "max", "min", "mean"), optional ``window = [t0, t1]``,
   and ``max`` and/or ``min``; or ``diverges_before = t`` (the run must stop with a failure before
@@ -34,7 +34,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .engine import Connection, VarInfo
+from .engine import Connection
 
 STATS = ("final", "max_abs", "rms", "max", "min", "mean")
 _NUMBER = {"type": "number"}
@@ -229,10 +229,9 @@ def _close(name, candidates) -> str:
 
 
 def builtin_variables(model_identifier: str) -> dict:
-    from .direct import UNITS
+    from .direct import UNITS, unit_variables
 
-    return {v.name: VarInfo(v.name, v.causality, v.type, v.unit, v.depends_on_inputs)
-            for v in UNITS[model_identifier].VARIABLES}
+    return unit_variables(UNITS[model_identifier])
 
 
 def load_scenario(source, overrides: dict | None = None) -> Scenario:
@@ -389,8 +388,9 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
         k = (float(ev["time"]) - t0) / h
         if v is None:
             problems.append(f"{where}.variable: {inst} has no variable {var!r}{_close(var, variables[inst])}")
-        elif v.causality != "input":
-            problems.append(f"{where}.variable: {ev['variable']} is an {v.causality}; events set inputs")
+        elif v.causality != "input" and not (v.causality == "parameter" and v.variability == "tunable"):
+            kind = f"a {v.variability} parameter" if v.causality == "parameter" else f"an {v.causality}"
+            problems.append(f"{where}.variable: {ev['variable']} is {kind}; events set inputs and tunable parameters")
         elif (inst, var) in fed:
             problems.append(f"{where}.variable: {ev['variable']} is connected (from {fed[(inst, var)]}); "
                             f"an event would be overwritten")

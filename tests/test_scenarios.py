@@ -89,6 +89,7 @@ BASE = PAPER.read_text()
     (lambda s: s.replace("Rf = 100.0", 'Rf = "big"'), r"components.fast.parameters.Rf: 'big' is not a valid Real value"),
     (lambda s: s + '\n[[events]]\ntime = 1.0\nvariable = "plant.tau_0"\nvalue = 1.0\n', r"events\[0\].variable: plant.tau_0 is connected \(from slow.tau_0\)"),
     (lambda s: s + '\n[[checks]]\nvariable = "plant.q_0"\nstat = "median"\nmax = 1.0\n', r"checks\[\d+\]"),
+    (lambda s: s + '\n[[events]]\ntime = 1.0\nvariable = "fast.Rf"\nvalue = 1.0\n', r"events\[0\].variable: fast.Rf is a fixed parameter; events set inputs and tunable parameters"),
 ])
 def test_bad_scenario_names_file_key_and_reason(tmp_path, edit, expected):
     path = _write(tmp_path, edit(BASE))
