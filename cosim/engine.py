@@ -2,8 +2,8 @@
 
 Phases, in order (libcosim's algorithm contract): ``setup`` (instantiate, start values),
 ``initialize`` (components in initialization order, each one's inputs set from the outputs it is
-connected to before it leaves initialization), ``step`` (t_k = t_0 + k h, k an integer), and
-``terminate``. The algorithm does not record; an observer does.
+connected to before it leaves initialization), ``step`` (t_k = t_0 + k h, k an integer; each
+component's inputs are set from the current outputs just before its step), and ``terminate``. The algorithm does not record; an observer does.
 
 Ordering. A component whose outputs depend on its inputs within a step (direct feedthrough: our
 controllers) is a *sampler*; one whose outputs depend only on its state (the plant) is a *state*
@@ -233,8 +233,6 @@ class Master:
                 self._exchange(name, outs, t0, partial=True)
                 self.components[name].exit_initialization()
                 self._read(name, outs, t0)
-            for name in self.order:  # inputs consistent at t0 before the first step
-                self._exchange(name, outs, t0)
             self._snapshot(result, outs, t0)
             phase = "step"
             events, ev = self.events, 0
