@@ -3,10 +3,15 @@
     python tests/fmu_worker.py PROBE FMU_DIR OUT.json
 
 The process imports no flexrobot code before loading the FMUs, so they run the copy they bundle;
-each probe writes its measurements as JSON.
+each probe writes its measurements as JSON. faulthandler reports a crash with its Python stack
+(the FMUs' pythonfmu 0.7.0 binaries have shown heap corruption in this workplace); after the
+results are written the process leaves with os._exit, so that a fault in the binaries' teardown
+at interpreter exit is told apart from one during the probe (the marker line on stderr).
 """
 
+import faulthandler
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -188,6 +193,10 @@ def probe_ecos(fmu_dir):
 
 
 if __name__ == "__main__":
+    faulthandler.enable()
     probe, fmu_dir, dest = sys.argv[1:4]
     result = globals()[f"probe_{probe}"](fmu_dir)
     Path(dest).write_text(json.dumps(result))
+    print(f"probe {probe}: results written", file=sys.stderr, flush=True)
+    sys.stdout.flush()
+    os._exit(0)
