@@ -40,16 +40,42 @@ def _check(args) -> int:
     return 1 if failed else 0
 
 
-def _run(args) -> int:
-    from .run import run_scenario
-    from .scenario import ScenarioError, load_scenario
-
+def _overrides(args) -> dict:
     overrides = {}
     for item in args.set or []:
         key, eq, value = item.partition("=")
         if not eq:
             raise UsageError(f"--set {item!r}: expected KEY=VALUE, e.g. slow.Qs_ddelta=300")
         overrides[key] = _parse_value(value)
+    return overrides
+
+
+def _export(args) -> int:
+    import warnings
+
+    from .build import BuildError
+    from .scenario import ScenarioError
+    from .ssp import export_ssp
+
+    if args.ssp.suffix.lower() != ".ssp":
+        raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # printed below, one line each
+            found = export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir)
+    except (ScenarioError, BuildError) as exc:
+        raise UsageError(str(exc)) from exc
+    for w in found:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"wrote {args.ssp}")
+    return 0
+
+
+def _run(args) -> int:
+    from .run import run_scenario
+    from .scenario import ScenarioError, load_scenario
+
+    overrides = _overrides(args)
     try:
         if args.explain:
             return _explain(load_scenario(args.scenario, overrides), args)
@@ -109,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("fmu", type=Path, help="an FMI 2.0 Co-Simulation FMU file")
     p.set_defaults(func=_check)
     p = sub.add_parser("run", help="run a scenario file")
-    p.add_argument("scenario", type=Path, help="a scenario file (TOML)")
+    p.add_argument("scenario", type=Path, help="a scenario file (TOML) or an SSP 1.0 package (.ssp)")
     p.add_argument("--out", type=Path, help="results folder (default results/<scenario name>)")
     p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
                    help="fmpy: the FMUs (default); direct: the same units in-process")
@@ -119,6 +145,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--explain", action="store_true", help="print the evaluation order and each connection's delay, and stop")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
+    p = sub.add_parser("export", help="write a scenario as an SSP 1.0 package for other tools")
+    p.add_argument("scenario", type=Path, help="a scenario file (TOML) or an SSP 1.0 package (.ssp)")
+    p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the SSP package to write")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a parameter or key before exporting, e.g. experiment.stop_time=5")
+    p.set_defaults(func=_export)
     return parser
 
 

@@ -151,19 +151,34 @@ class RunResult:
         return self.array()[:, self.columns.index(name)]
 
 
+INITIALIZATIONS = ("sequential", "simultaneous")
+
+
 class Master:
     """Fixed-step co-simulation of ``components`` (name -> Component) over ``connections``.
 
     ``record``: "<component>.<variable>" names to record every ``record_every`` steps.
     ``events``: (step index, component, variable, value) applied just before that step.
+    ``initialization``: ``"sequential"`` (default): components leave initialization mode one by
+    one in initialization order, each with its inputs set from the outputs of those already
+    initialized, so the values at t0 are consistent. ``"simultaneous"``: what libcosim's and ecos'
+    fixed-step masters do: while every component is in initialization mode, outputs are read and
+    copied to the connected inputs, as many rounds as there are components; then all leave
+    initialization on those inputs, and their outputs after it reach the inputs only before the
+    first step. A component whose outputs in initialization mode are not yet those of its start
+    state (our pythonfmu FMUs report their declared start values there) then starts from other
+    values at t0 (docs/other-tools.md).
     """
 
     def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",
-                 record=(), record_every=1, events=(), progress=None):
+                 record=(), record_every=1, events=(), progress=None, initialization="sequential"):
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise CosimError(f"unknown algorithm {algorithm!r} (gauss-seidel or jacobi)")
+        if initialization not in INITIALIZATIONS:
+            raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
         self.components, self.connections = components, list(connections)
         self.algorithm = algorithm
+        self.initialization = initialization
         self.order = step_order(components, self.connections)
         self.init_order = initialization_order(components, self.connections)
         self.record = list(record)
@@ -229,10 +244,24 @@ class Master:
             for name in self.init_order:
                 self.components[name].setup(start_values.get(name, {}), t0, t_end)
             phase = "initialization"
-            for name in self.init_order:
-                self._exchange(name, outs, t0, partial=True)
-                self.components[name].exit_initialization()
-                self._read(name, outs, t0)
+            if self.initialization == "simultaneous":
+                for name in self.init_order:
+                    self._read(name, outs, t0)
+                for _ in range(len(self.components)):
+                    for name in self.init_order:
+                        self._exchange(name, outs, t0)
+                    for name in self.init_order:
+                        self._read(name, outs, t0)
+                for name in self.init_order:
+                    self._exchange(name, outs, t0)
+                    self.components[name].exit_initialization()
+                for name in self.init_order:
+                    self._read(name, outs, t0)
+            else:
+                for name in self.init_order:
+                    self._exchange(name, outs, t0, partial=True)
+                    self.components[name].exit_initialization()
+                    self._read(name, outs, t0)
             self._snapshot(result, outs, t0)
             phase = "step"
             events, ev = self.events, 0

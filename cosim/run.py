@@ -174,7 +174,8 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     signals = _metric_signals(scenario, comps)
     record = scenario.record + [r for r in signals.values() if r not in scenario.record]
     bar = _progress_bar(scenario.n_steps) if progress else None
-    master = Master(comps, scenario.connections, algorithm=scenario.algorithm, record=record,
+    master = Master(comps, scenario.connections, algorithm=scenario.algorithm,
+                    initialization=scenario.initialization, record=record,
                     record_every=scenario.record_every, events=scenario.events,
                     progress=bar.update_to if bar else None)
     try:
@@ -206,6 +207,7 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
         "coupling": coupling_report(comps, scenario.connections, scenario.algorithm),
         "experiment": {"start_time": scenario.start_time, "stop_time": scenario.stop_time,
                        "step_size": scenario.step_size, "algorithm": scenario.algorithm,
+                       "initialization": scenario.initialization,
                        "output_interval": scenario.step_size * scenario.record_every},
         "host": {"python": platform.python_version(), "machine": platform.machine()},
     }

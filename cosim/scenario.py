@@ -11,7 +11,10 @@ The skeleton is fixed by DESIGN.md (name, description, [experiment], [components
 * [[checks]]: ``variable`` (a recorded variable, or ``tracking_error_<i>`` = qd_i - q_i),
   ``stat`` ("final", "max_abs", "rms", "max", "min", "mean"), optional ``window = [t0, t1]``,
   and ``max`` and/or ``min``; or ``diverges_before = t`` (the run must stop with a failure before
-  t). A scenario whose checks fail makes ``flexrobot run`` exit non-zero.
+  t). A scenario whose checks fail makes ``flexrobot run`` exit non-zero;
+* ``experiment.initialization``: ``"sequential"`` (default) or ``"simultaneous"`` (as libcosim and
+  ecos initialize; see :class:`flexrobot.cosim.engine.Master`);
+* a path ending in ``.ssp`` is read as an SSP 1.0 package (:mod:`flexrobot.cosim.ssp`).
 
 Validation collects every problem and raises one :class:`ScenarioError` whose lines each name
 the file, the key and the reason.
@@ -56,6 +59,7 @@ SCHEMA = {
                 "stop_time": _NUMBER,
                 "step_size": {"type": "number", "exclusiveMinimum": 0},
                 "algorithm": {"enum": ["gauss-seidel", "jacobi"]},
+                "initialization": {"enum": ["sequential", "simultaneous"]},
             },
         },
         "components": {
@@ -163,6 +167,7 @@ class Scenario:
     events: list[tuple]  #: (step index, instance, variable, value)
     checks: list[Check]
     source: str
+    initialization: str = "sequential"  #: see engine.Master ("simultaneous": as libcosim and ecos)
     data: dict = field(repr=False, default_factory=dict)  #: the (overridden) TOML content
 
     @property
@@ -235,8 +240,9 @@ def builtin_variables(model_identifier: str) -> dict:
 
 
 def load_scenario(source, overrides: dict | None = None) -> Scenario:
-    """Read, override and validate a scenario; ``source`` is a path or an already-parsed dict
-    (with relative FMU paths taken from the current directory)."""
+    """Read, override and validate a scenario; ``source`` is a path (a TOML file, or an SSP 1.0
+    package ``.ssp``) or an already-parsed dict (with relative FMU paths taken from the current
+    directory)."""
     from ..fmus import FMU_UNITS
     from .fmu import FMUError, load_description, variable_infos
 
@@ -244,7 +250,13 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
         raw, origin, base = source, "<scenario>", Path.cwd()
     else:
         path = Path(source)
-        raw, origin, base = read_toml(path), str(path), path.resolve().parent
+        if path.suffix.lower() == ".ssp":  # an SSP 1.0 package (cosim/ssp.py)
+            from .ssp import import_ssp
+
+            raw = import_ssp(path)
+        else:
+            raw = read_toml(path)
+        origin, base = str(path), path.resolve().parent
     data = apply_overrides(raw, overrides)
     problems = _schema_problems(data)
     if problems:
@@ -428,7 +440,7 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
         name=data["name"], description=data.get("description", ""), start_time=t0, stop_time=t1,
         step_size=h, algorithm=ex.get("algorithm", "gauss-seidel"), components=comps,
         connections=connections, record=record, record_every=int(round(every)), events=events,
-        checks=checks, source=origin, data=data)
+        checks=checks, source=origin, initialization=ex.get("initialization", "sequential"), data=data)
 
 
 def _type_ok(type_: str, value) -> bool:
