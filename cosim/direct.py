@@ -35,6 +35,7 @@ class UnitComponent:
         self.is_sampler = any(v.depends_on_inputs for v in unit_class.VARIABLES)
         self.unit: Unit | None = None
         self._t0 = 0.0
+        self._initializing = False
 
     def setup(self, start_values: dict, t0: float, t_end: float) -> None:
         try:
@@ -42,8 +43,11 @@ class UnitComponent:
         except UnitError as exc:
             raise ComponentError(self.name, t0, str(exc)) from exc
         self._t0 = t0
+        self.unit.time = t0
+        self._initializing = True
 
     def exit_initialization(self) -> None:
+        self._initializing = False
         try:
             self.unit.initialize(self._t0)
         except UnitError as exc:
@@ -53,8 +57,11 @@ class UnitComponent:
         values_ = self.unit.values
         for n, v in zip(names, values):
             values_[n] = v
+        self.unit.stale = True
 
     def get_outputs(self, names) -> list:
+        if self._initializing:  # as the FMU does in initialization mode
+            self.unit.outputs_in_initialization()
         values = self.unit.values
         return [values[n] for n in names]
 

@@ -165,9 +165,8 @@ class Master:
     fixed-step masters do: while every component is in initialization mode, outputs are read and
     copied to the connected inputs, as many rounds as there are components; then all leave
     initialization on those inputs, and their outputs after it reach the inputs only before the
-    first step. A component whose outputs in initialization mode are not yet those of its start
-    state (our pythonfmu FMUs report their declared start values there) then starts from other
-    values at t0 (docs/other-tools.md).
+    first step. Components whose outputs are valid in initialization mode (ours are) reach the
+    same values at t0 either way; others may start from different values (docs/other-tools.md).
     """
 
     def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",

@@ -113,12 +113,13 @@ def ssp_warnings(scenario) -> list[str]:
                    "the SSP with their fixed-step Jacobi master (every component on the outputs of the "
                    "previous step, so controller -> plant values arrive one step later than under "
                    "Gauss-Seidel); their results match flexrobot's algorithm = 'jacobi', not this run")
-    if scenario.initialization == "sequential":
+    foreign = [n for n, c in scenario.components.items() if not c.builtin]
+    if scenario.initialization == "sequential" and foreign:
         out.append("experiment.initialization = 'sequential' (flexrobot's default) is not part of SSP "
                    "1.0: libcosim and ecos exchange values only while every component is still in "
-                   "initialization mode, where our pythonfmu FMUs report their declared start values "
-                   "(0), so the controllers' outputs at t0 come from a zero plant state; flexrobot "
-                   "reproduces their runs with initialization = 'simultaneous'")
+                   f"initialization mode; unless {', '.join(foreign)} compute their outputs there (ours "
+                   "do), the values at t0 differ; flexrobot reproduces the tools' runs with "
+                   "initialization = 'simultaneous'")
     if scenario.events:
         n = len(scenario.events)
         out.append(f"{n} event{'s' if n > 1 else ''} ([[events]]) {'are' if n > 1 else 'is'} not part of "

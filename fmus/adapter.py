@@ -83,6 +83,7 @@ class UnitSlave(Fmi2Slave):
         self._names = [v.name for v in self.UNIT.VARIABLES]  # by value reference
         self.failure: str | None = None
         self.start_time = 0.0
+        self._initializing = False
         for var in self.UNIT.VARIABLES:
             name = var.name
             kwargs_ = dict(causality=getattr(Fmi2Causality, var.causality),
@@ -120,6 +121,8 @@ class UnitSlave(Fmi2Slave):
 
     # ---- values: the hot path of every co-simulation step --------------------------------------
     def get_real(self, vrs):
+        if self._initializing:
+            self.unit.outputs_in_initialization()
         values, names = self.unit.values, self._names
         return [float(values[names[vr]]) for vr in vrs]
 
@@ -127,12 +130,18 @@ class UnitSlave(Fmi2Slave):
         store, names = self.unit.values, self._names
         for vr, value in zip(vrs, values):
             store[names[vr]] = float(value)
+        self.unit.stale = True
 
     # ---- FMI callbacks -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.start_time = float(start_time or 0.0)
 
+    def enter_initialization_mode(self):
+        self._initializing = True
+        self.unit.time = self.start_time
+
     def exit_initialization_mode(self):
+        self._initializing = False
         self._guard(lambda: self.unit.initialize(self.start_time), "initialization")
 
     def do_step(self, current_time, step_size) -> bool:

@@ -6,7 +6,8 @@ documentation are generated from that declaration. The contract, which the FMUs 
 
 * parameters are set before :meth:`Unit.initialize`; inputs may be set before it as well;
 * ``initialize(t0)`` builds the unit from its parameters and makes its outputs consistent with
-  its state and inputs at ``t0``;
+  its state and inputs at ``t0``; before it, ``outputs_in_initialization()`` does the same for a
+  master that reads outputs while in initialization mode;
 * ``do_step(t, h)`` reads the inputs (their values at ``t``), computes the outputs a sampled
   controller holds over ``[t, t + h)`` or, for the plant, advances the state to ``t + h`` with the
   inputs held; after it, the outputs are those of the step just taken.
@@ -72,6 +73,7 @@ class Unit:
         self.declared = {v.name: v for v in self.VARIABLES}
         self.values: dict = {v.name: v.start for v in self.VARIABLES}
         self.time = 0.0
+        self.stale = True  #: values were set since the outputs were last computed
         for name, value in start.items():
             self[name] = value
 
@@ -90,6 +92,7 @@ class Unit:
         elif var.type == "Integer":
             value = int(value)
         self.values[name] = value
+        self.stale = True
 
     def names(self, causality: str) -> list[str]:
         return [v.name for v in self.VARIABLES if v.causality == causality]
@@ -108,6 +111,18 @@ class Unit:
         self.time = float(t0)
         self.setup()
         self.compute_initial_outputs()
+
+    def outputs_in_initialization(self) -> None:
+        """Bring the outputs up to date with the parameters and inputs set so far, as FMI 2.0
+        expects of calculated outputs in initialization mode (a master that exchanges values
+        before any unit leaves initialization, as libcosim and ecos do, then sees consistent
+        values). A failure leaves the outputs as they are: ``initialize`` reports it."""
+        if self.stale:
+            try:
+                self.initialize(self.time)
+            except Exception:  # noqa: BLE001 - reported by the initialize that ends the mode
+                pass
+            self.stale = False
 
     def do_step(self, t: float, h: float) -> None:
         self.step(float(t), float(h))

@@ -3,9 +3,10 @@ the exported paper scenario in libcosim and ecos against our master.
 
 How the other tools run it (read from their sources, confirmed here): both are Jacobi (every
 component steps on the outputs of the previous step), and both initialize *simultaneously*:
-values are exchanged only while all components are still in initialization mode, where our
-pythonfmu FMUs report their declared start values (0), then all leave it together. Our master
-reproduces that with ``initialization = "simultaneous"``. The one remaining difference is libcosim's
+values are exchanged only while all components are still in initialization mode, then all leave
+it together. Our FMUs compute their outputs in initialization mode (as FMI 2.0 expects of
+calculated outputs), so that gives the same values at t0 as our sequential initialization; our
+master also has ``initialization = "simultaneous"``. The one remaining difference is libcosim's
 clock: integer nanoseconds, so it calls doStep(t_k, h_k) with t_k = k*10^6 ns / 10^9 and
 h_k = t_k+1 - t_k, which differs from our t0 + k h and h by an ulp now and then; with that clock
 our master reproduces libcosim bit for bit too.
@@ -131,7 +132,7 @@ def test_what_does_not_carry_over_is_warned_about(paper_ssp, fmu_dir, tmp_path):
     _, found = paper_ssp
     text = "\n".join(found)
     assert "gauss-seidel" in text and "Jacobi" in text
-    assert "initialization" in text and "simultaneous" in text
+    assert "initialization" not in text  # our FMUs initialize the same in the tools
     assert "9 checks" in text
     assert "event" not in text  # the paper scenario has none
     with pytest.warns(SSPWarning) as issued:
@@ -141,7 +142,7 @@ def test_what_does_not_carry_over_is_warned_about(paper_ssp, fmu_dir, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # nothing left to warn about: no warning at all
         assert export_ssp(PAPER, tmp_path / "clean.ssp", fmu_dir=fmu_dir, overrides={
-            "experiment.algorithm": "jacobi", "experiment.initialization": "simultaneous", "checks": []}) == []
+            "experiment.algorithm": "jacobi", "checks": []}) == []
 
 
 # ---- round trips ---------------------------------------------------------------------------------
@@ -237,7 +238,7 @@ def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
     captured = capsys.readouterr()
     assert rc == 0 and out.is_file() and f"wrote {out}" in captured.out
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 3 and all(line.startswith("warning: ") for line in lines)
+    assert len(lines) == 2 and all(line.startswith("warning: ") for line in lines)
     rc = cli.main(["run", str(out), "--quiet", "--out", str(tmp_path / "res"), "--fmu-dir", str(fmu_dir)])
     captured = capsys.readouterr()
     assert "paper-ilrci: completed (t = 0.05 s, 50 steps" in captured.out, captured.err
@@ -288,21 +289,22 @@ def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir
     np.testing.assert_array_equal(tools["libcosim"]["rows"], result.array()[1:])
 
 
-def test_our_default_initialization_differs_from_the_tools(paper_ssp, tools, fmu_dir, tmp_path):
-    """Why the option: with sequential initialization (our default) the controllers' outputs at t0
-    come from the plant's initial state; in libcosim and ecos from its pre-initialization outputs."""
+def test_the_tools_initialize_as_our_default_master(paper_ssp, tools, fmu_dir, tmp_path):
+    """Our FMUs' outputs are valid in initialization mode, so the tools' simultaneous
+    initialization reaches the values of our sequential one: the controllers start from the
+    plant's initial state (tau_0 = -140.085 N.m from q(0) of the paper, not +146.019 from q = 0)."""
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "sequential"})
     tau_0 = RECORD.index("slow.tau_0")
-    assert tools["ecos"]["initial"][tau_0] == pytest.approx(146.019, abs=1e-3)  # from q = 0
-    assert ours[0, tau_0] == pytest.approx(-140.085, abs=1e-3)  # from q(0) of the paper
-    first = np.abs(tools["ecos"]["rows"][0, :len(PLANT)] - ours[1, :len(PLANT)]).max()
-    assert first > 1e-6
+    assert ours[0, tau_0] == pytest.approx(-140.085, abs=1e-3)
+    assert tools["ecos"]["initial"] == ours[0].tolist()
+    np.testing.assert_array_equal(tools["ecos"]["rows"], ours[1:])
+    np.testing.assert_allclose(tools["libcosim"]["rows"][:, :len(PLANT)], ours[1:, :len(PLANT)], rtol=0, atol=1e-9)
 
 
 def test_simultaneous_initialization_in_the_master_on_both_engines(fmu_dir, tmp_path):
-    """The master option on its own (no other tool): the controllers leave initialization on the
-    plant's pre-initialization outputs (0); the direct engine's units behave as the FMUs."""
+    """The master option on its own (no other tool): with outputs valid in initialization mode,
+    both initializations give the same values at t0; the direct engine's units behave as the FMUs."""
     short = {"experiment.stop_time": 0.01, "output.interval": H, "output.variables": ["slow.tau_0", "plant.q_0"]}
     t0 = {}
     for init in ("sequential", "simultaneous"):
@@ -313,7 +315,7 @@ def test_simultaneous_initialization_in_the_master_on_both_engines(fmu_dir, tmp_
             assert summary["experiment"]["initialization"] == init
             t0[init, engine] = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)[0, 1:3]
     assert t0["sequential", "direct"] == pytest.approx([-140.085, 1.9], abs=1e-3)
-    assert t0["simultaneous", "direct"] == pytest.approx([146.019, 1.9], abs=1e-3)
+    assert t0["simultaneous", "direct"] == pytest.approx([-140.085, 1.9], abs=1e-3)
     for init in ("sequential", "simultaneous"):
         np.testing.assert_array_equal(t0[init, "direct"], t0[init, "fmpy"])
     with pytest.raises(ScenarioError, match="initialization"):
