@@ -343,7 +343,7 @@ def joint_torque(x, params: PlantParams | None = None) -> np.ndarray:
 
 @njit(cache=True)
 def _outputs(x, p, G, out):
-    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x (see outputs_vector)."""
+    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs."""
     D, _ = _mass_and_h(x, p, G)
     y, _, _ = _kinematics(x, p)
     v = x[N_Q:]
@@ -365,10 +365,3 @@ def _outputs(x, p, G, out):
     out[3] = ry + y[9] + p[P_L2] * y[11]
     out[4] = T + V
 
-
-def outputs_vector(x, params: PlantParams | None = None) -> np.ndarray:
-    """[sigma_1, sigma_2, x_e, y_e, E_total]: the plant's derived outputs at state x (20,)."""
-    P = _params(params)
-    out = np.empty(5)
-    _outputs(_state(x), P.packed, P.gram, out)
-    return out

@@ -58,11 +58,6 @@ class Variable:
             raise ValueError(f"{self.name}: unknown type {self.type!r}")
 
 
-def real_params(names_units_descr, causality="parameter", **common):
-    """Variables from (name, unit, description, start) tuples."""
-    return tuple(Variable(n, causality, u, d, s, **common) for n, u, d, s in names_units_descr)
-
-
 class Unit:
     """Base of the sampled-data units; subclasses declare ``VARIABLES`` and implement
     ``setup``, ``compute_initial_outputs`` and ``step``."""

@@ -96,6 +96,22 @@ def test_end_effector_is_tip_of_link_2():
     np.testing.assert_allclose(plant.joint_positions(x)[1], r0 + p1[0], atol=1e-14)
 
 
+def test_link_deflection_and_joint_torque():
+    x = random_state()
+    for link, (d1, d2), l in ((1, x[4:6], P.l_1), (2, x[6:8], P.l_2)):
+        np.testing.assert_allclose(plant.link_deflection(x, link, [0.0, l]), 0.0, atol=1e-15)  # pinned ends
+        assert plant.link_deflection(x, link, l / 2) == pytest.approx(d1)  # sin(pi/2), sin(pi)
+        assert plant.link_deflection(x, link, l / 4) == pytest.approx(d1 * np.sin(np.pi / 4) + d2)
+    # the deflected link point of eq. 1 is the chord point plus v e' (independent oracle above)
+    s = np.array([0.3])
+    p1, _ = _bodies(x[:8], s, s)
+    th1 = x[1] + x[2]
+    chord = (P.l_0 + x[0]) * np.array([np.cos(x[1]), np.sin(x[1])]) + s[0] * np.array([np.cos(th1), np.sin(th1)])
+    np.testing.assert_allclose(p1[0] - chord, plant.link_deflection(x, 1, 0.3) * np.array([-np.sin(th1), np.cos(th1)]), atol=1e-15)
+    with pytest.raises(ValueError, match="link must be 1 or 2"):
+        plant.link_deflection(x, 3, 0.1)
+
+
 # ---- structure of eq. 9 -------------------------------------------------------------------------
 
 def test_mass_matrix_symmetric_positive_definite():
