@@ -107,16 +107,18 @@ class UnitSlave(Fmi2Slave):
             self.failure = reason
         self.log(reason.replace("%", "%%"), Fmi2Status.error)
 
-    def _guard(self, action, what: str) -> bool:
+    def _guard(self, action, what) -> bool:
+        """Run action(); on any exception log it and return False. ``what`` names the action
+        (a string, or a callable that makes it: formatted only when there is something to say)."""
         if self.failure is not None:
-            self.log(f"{what} refused: {self.failure}".replace("%", "%%"), Fmi2Status.discard)
+            self.log(f"{_text(what)} refused: {self.failure}".replace("%", "%%"), Fmi2Status.discard)
             return False
         try:
             action()
             return True
         except Exception as exc:  # noqa: BLE001 - nothing may reach the host (fmi2Fatal)
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            self._fail(f"{what} failed: {detail}")
+            self._fail(f"{_text(what)} failed: {detail}")
             return False
 
     # ---- values: the hot path of every co-simulation step --------------------------------------
@@ -146,7 +148,7 @@ class UnitSlave(Fmi2Slave):
 
     def do_step(self, current_time, step_size) -> bool:
         return self._guard(lambda: self.unit.do_step(current_time, step_size),
-                           f"step at t = {current_time:.9g} s")
+                           lambda: f"step at t = {current_time:.9g} s")
 
     def _get_fmu_state(self):
         return {"unit": self.unit.get_state(), "failure": self.failure, "start": self.start_time}
@@ -225,6 +227,10 @@ class UnitSlave(Fmi2Slave):
             for vr, var in outputs:
                 SubElement(init, "Unknown", dict(index=str(vr + 1)))
         return root
+
+
+def _text(what) -> str:
+    return what() if callable(what) else what
 
 
 def _xml_value(value, type_: str) -> str:
