@@ -22,10 +22,10 @@ import numpy as np
 
 from numba import njit
 
-from ..plant import DEFAULT_PARAMS, INITIAL_STATE, PlantParams, fast_model
+from ..plant import DEFAULT_PARAMS, PlantParams, fast_model, rest_state
 from ..plant.decomposition import _base_manifold
 from ..plant.model import N_Q, P_KB
-from .slow import lqr
+from .slow import check_weights, lqr
 from .trajectory import PAPER_TARGET
 
 
@@ -55,12 +55,7 @@ class FastParams:
         if K_c.shape != (2,) or not np.all(np.isfinite(K_c)) or np.any(K_c < 0):
             raise ValueError(f"K_c = {self.K_c!r} must be 2 finite non-negative numbers")
         object.__setattr__(self, "K_c", tuple(K_c))
-        for name in ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} = {value!r} must be a finite non-negative number")
-        if not (np.isfinite(self.Rf) and self.Rf > 0):
-            raise ValueError(f"Rf = {self.Rf!r} must be positive")
+        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint"), ("Rf",))
 
     def replace(self, **changes) -> "FastParams":
         return replace(self, **changes)
@@ -70,16 +65,9 @@ class FastParams:
         return np.array(self.K_c) if self.enable_compensation else np.zeros(2)
 
 
-def design_state(pose) -> np.ndarray:
-    """The design configuration: q = pose, at rest, undeformed (20,)."""
-    x = INITIAL_STATE.copy()
-    x[1:4], x[4:8], x[8:10], x[10:] = pose, 0.0, np.asarray(pose)[1:], 0.0
-    return x
-
-
 def fast_gain(params: FastParams) -> np.ndarray:
     """K_f (2x6) with tau_nf = -K_f q_f (eqs. 84-86)."""
-    A, B = fast_model(design_state(params.design_pose), params.nominal, params.effective_K_c)
+    A, B = fast_model(rest_state(params.design_pose), params.nominal, params.effective_K_c)
     Q = np.diag([params.Qf_base, params.Qf_dbase, params.Qf_joint, params.Qf_joint,
                  params.Qf_djoint, params.Qf_djoint])
     return lqr(A, B, Q, params.Rf * np.eye(2))

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from ..plant import DEFAULT_PARAMS, INITIAL_STATE, PlantParams, slow_model
+from ..plant import DEFAULT_PARAMS, PlantParams, rest_state, slow_model
 from .trajectory import Trajectory
 
 PAPER_GAINS = dict(K_0=(200.0, 40.0, 20.0), K_1=(10.0, 5.0, 1.0), K_2=(10.0, 10.0, 2.0),
@@ -44,6 +44,18 @@ def _vec3(value, name):
     if v.shape != (3,) or not np.all(np.isfinite(v)):
         raise ValueError(f"{name} = {value!r} must be 3 finite numbers")
     return v
+
+
+def check_weights(params, non_negative, positive) -> None:
+    """ValueError naming the first field of params that is not finite and >= 0 (or > 0)."""
+    for name in non_negative:
+        value = getattr(params, name)
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} = {value!r} must be a finite non-negative number")
+    for name in positive:
+        value = getattr(params, name)
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} must be positive")
 
 
 @dataclass(frozen=True)
@@ -98,13 +110,8 @@ class SlowParams:
             object.__setattr__(self, "gamma", tuple(g))
         if int(self.N) != self.N or self.N < 0:
             raise ValueError(f"N = {self.N!r} must be a non-negative integer")
-        for name in ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
-                     "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} = {value!r} must be a finite non-negative number")
-        if not (np.isfinite(self.Rs) and self.Rs > 0):
-            raise ValueError(f"Rs = {self.Rs!r} must be positive")
+        check_weights(self, ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
+                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"), ("Rs",))
 
     def replace(self, **changes) -> "SlowParams":
         return replace(self, **changes)
@@ -115,11 +122,7 @@ def desired_torque(params: SlowParams, t) -> np.ndarray:
     out = []
     for ti in np.atleast_1d(t):
         qd, dqd, ddqd = params.trajectory(ti)
-        x = INITIAL_STATE.copy()
-        x[1:4], x[4:8], x[8:10] = qd, 0.0, qd[1:]
-        x[10:] = 0.0
-        x[11:14], x[18:20] = dqd, dqd[1:]
-        s = slow_model(x, params.nominal, params.K_c)
+        s = slow_model(rest_state(qd, dqd), params.nominal, params.K_c)
         out.append(s.M @ ddqd + s.C @ dqd + s.kappa)
     return np.array(out)
 
@@ -140,10 +143,7 @@ def virtual_force_model(params: SlowParams):
     follows from eq. 74): the third block row of B_s is +R22^-1 R21 (F enters ddq = ... - F and
     ddelta = -R22^-1 R21 ddq - ...), the fourth is I.
     """
-    qd = params.trajectory.offset
-    x = INITIAL_STATE.copy()
-    x[1:4], x[4:8], x[8:10], x[10:] = qd, 0.0, qd[1:], 0.0
-    s = slow_model(x, params.nominal, params.K_c)
+    s = slow_model(rest_state(params.trajectory.offset), params.nominal, params.K_c)
     _, _, R21, R22, _, _, _, S22 = s.blocks
     a, b = np.diag(params.a), np.diag(params.b)
     R22_inv = np.linalg.inv(R22)

@@ -14,7 +14,7 @@ from .integrate import METHODS, IntegrationError, Integrator, simulate
 from .model import (COORDINATES, INITIAL_STATE, INPUT_NAMES, STATE_NAMES, VELOCITIES,
                     angular_momentum, base_position, coriolis_matrix, coriolis_vector,
                     end_effector_position, joint_positions, joint_torque, kinetic_energy,
-                    link_deflection, mass_matrix, potential_energy, state_derivative,
+                    link_deflection, mass_matrix, potential_energy, rest_state, state_derivative,
                     total_energy)
 from .params import DEFAULT_PARAMS, PARAMETER_INFO, PlantParams
 
@@ -24,6 +24,6 @@ __all__ = [
     "angular_momentum", "base_position", "coriolis_matrix", "coriolis_vector",
     "end_effector_position", "fast_model", "joint_positions", "joint_torque", "kinetic_energy",
     "link_deflection", "linearized_system", "mass_matrix", "natural_frequencies",
-    "potential_energy", "simulate", "slow_manifold", "slow_model", "state_derivative",
+    "potential_energy", "rest_state", "simulate", "slow_manifold", "slow_model", "state_derivative",
     "total_energy",
 ]

@@ -236,6 +236,15 @@ def state_derivative(t, x, u, params: PlantParams | None = None) -> np.ndarray:
     return dx
 
 
+def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The state (20,) at pose q = [q_0, q_1, q_2] moving rigidly at dq: no base, link or joint
+    deformation (q_b = 0, delta = 0, q_m = q_j, dq_m = dq_j)."""
+    x = np.zeros(N_X)
+    x[1:4], x[8:10] = q, np.asarray(q, dtype=float)[1:]
+    x[N_Q + 1:N_Q + 4], x[N_Q + 8:] = dq, np.asarray(dq, dtype=float)[1:]
+    return x
+
+
 def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     """D(q_bojd) (8x8, SI), eq. 9: symmetric positive definite, independent of q_0.
 

@@ -7,7 +7,6 @@ import scipy.linalg
 import flexrobot.plant as plant
 from flexrobot.controllers import (FastController, FastParams, SlowController, SlowParams,
                                    Trajectory, fast_gain, virtual_force_model)
-from flexrobot.controllers.fast import design_state
 from flexrobot.controllers.units import FastUnit, SlowUnit
 from flexrobot.plant.unit import ParameterError, StepError
 
@@ -90,7 +89,7 @@ def test_virtual_force_model_follows_eqs_73_74():
     and eq. 25 on the slow model at the design pose."""
     p = SlowParams()
     A, B = virtual_force_model(p)
-    x = design_state(p.trajectory.offset)
+    x = plant.rest_state(p.trajectory.offset)
     s = plant.slow_model(x, p.nominal, p.K_c)
     _, _, R21, R22, _, _, _, _ = s.blocks
     qs, F = RNG.normal(size=14), RNG.normal(size=3)
@@ -110,7 +109,7 @@ def test_lqr_gains_solve_the_riccati_equations():
     np.testing.assert_allclose(ctl.K_s, B.T @ P / p.Rs, rtol=1e-9)
     assert np.linalg.eigvals(A - B @ ctl.K_s).real.max() < 0
     fp = FastParams()
-    Af, Bf = plant.fast_model(design_state(fp.design_pose), fp.nominal, fp.K_c)
+    Af, Bf = plant.fast_model(plant.rest_state(fp.design_pose), fp.nominal, fp.K_c)
     Kf = fast_gain(fp)
     assert np.linalg.eigvals(Af - Bf @ Kf).real.max() < 0
     # the LQR optimum: no perturbation of the gain lowers the cost trace(P)
@@ -140,7 +139,7 @@ def test_fast_controller_compensation_eq13():
 def test_fast_state_is_zero_on_the_slow_manifold():
     """On the slow manifold (eqs. 18-19), at rest, tau_nf = 0."""
     fp = FastParams()
-    x = design_state(fp.design_pose)
+    x = plant.rest_state(fp.design_pose)
     tau_0, tau_ns = 2.0, np.array([1.0, -0.5])
     q_b_bar, sigma_bar = plant.slow_manifold(x, tau_0, tau_ns, np.zeros(2), fp.nominal, fp.K_c)
     x[0], x[8:10] = q_b_bar, x[2:4] + sigma_bar
