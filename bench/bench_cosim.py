@@ -13,10 +13,10 @@ import argparse
 import time
 from pathlib import Path
 
-from flexrobot.cosim.build import ensure_fmus
-from flexrobot.cosim.engine import Master, VarInfo
-from flexrobot.cosim.run import run_scenario
-from flexrobot.cosim.scenario import load_scenario
+import numpy as np
+
+from flexrobot.contract import catalogue
+from flexrobot.cosim import Master, ensure_fmus, load_scenario, run_scenario
 
 PAPER = Path(__file__).parents[1] / "scenarios" / "paper-ilrci.toml"
 
@@ -37,21 +37,27 @@ class Null:
         self.name, self.variables, self.is_sampler = name, variables, sampler
 
     def setup(self, start_values, t0, t_end):
-        self.values = {n: 0.0 for n in self.variables}
+        pass
+
+    def bind(self, inputs, outputs, out):
+        return np.zeros(len(inputs))
+
+    def push_inputs(self):
+        pass
+
+    def pull_outputs(self):
+        pass
 
     def exit_initialization(self):
         pass
 
-    def set_inputs(self, names, values):
-        v = self.values
-        for n, x in zip(names, values):
-            v[n] = x
-
-    def get_outputs(self, names):
-        v = self.values
-        return [v[n] for n in names]
-
     def do_step(self, t, h):
+        pass
+
+    def get(self, names):
+        return [0.0] * len(names)
+
+    def set(self, names, values):
         pass
 
     def terminate(self):
@@ -60,12 +66,10 @@ class Null:
 
 def master_overhead(repeat):
     """Seconds per step of the master alone, on the paper scenario's wiring and recording."""
-    from flexrobot.cosim.scenario import builtin_variables
-
     sc = load_scenario(PAPER)
     comps = {}
     for name, spec in sc.components.items():
-        variables = builtin_variables(spec.fmu)
+        variables = catalogue(spec.fmu)
         sampler = any(v.depends_on_inputs for v in variables.values())
         comps[name] = Null(name, variables, sampler)
     best = float("inf")

@@ -20,7 +20,7 @@ import numpy as np
 
 from flexrobot.controllers.slow import gamma_eq42
 from flexrobot.controllers.units import SlowUnit
-from flexrobot.cosim.direct import closed_loop
+from flexrobot.cosim.paper import closed_loop
 
 Q = ("q_0", "q_1", "q_2")
 DELTA = ("delta_11", "delta_12", "delta_21", "delta_22")

@@ -16,53 +16,13 @@ eq. 13 (tau_m = tau_n). Q_f = diag(Qf_base, Qf_dbase, Qf_joint I_2, Qf_djoint I_
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-
 import numpy as np
-
 from numba import njit
 
-from ..plant import DEFAULT_PARAMS, PlantParams, fast_model, rest_state
-from ..plant.decomposition import _base_manifold
-from ..plant.model import N_Q, P_KB
-from .slow import check_weights, lqr
-from .trajectory import PAPER_TARGET
-
-
-@dataclass(frozen=True)
-class FastParams:
-    """Gains and switches of the fast controller (K_c is the paper's; the LQR weights are ours).
-
-    Default weights Q_f = diag(1, 1, 1000, 1000, 1, 1), R_f = 100 I: the search of
-    docs/reproduction.md (bench/study.py, experiment "lqr"); Q_f = R_f = I gives poles near
-    -7000 1/s that a 1 kHz sampled controller cannot carry, R_f = 1000 leaves the compensated
-    joint mode (about 230 rad/s) unstable in closed loop with the slow controller.
-    """
-
-    K_c: tuple = (104.0, 88.0)
-    Qf_base: float = 1.0
-    Qf_dbase: float = 1.0
-    Qf_joint: float = 1000.0
-    Qf_djoint: float = 1.0
-    Rf: float = 100.0
-    enable_fast: bool = True
-    enable_compensation: bool = True
-    design_pose: tuple = PAPER_TARGET
-    nominal: PlantParams = DEFAULT_PARAMS
-
-    def __post_init__(self):
-        K_c = np.asarray(self.K_c, float).reshape(-1)
-        if K_c.shape != (2,) or not np.all(np.isfinite(K_c)) or np.any(K_c < 0):
-            raise ValueError(f"K_c = {self.K_c!r} must be 2 finite non-negative numbers")
-        object.__setattr__(self, "K_c", tuple(K_c))
-        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint"), ("Rf",))
-
-    def replace(self, **changes) -> "FastParams":
-        return replace(self, **changes)
-
-    @property
-    def effective_K_c(self) -> np.ndarray:
-        return np.array(self.K_c) if self.enable_compensation else np.zeros(2)
+from ..plant.decomposition import _base_manifold, fast_model
+from ..plant.model import N_Q, P_KB, rest_state
+from .params import FastParams
+from .slow import lqr
 
 
 def fast_gain(params: FastParams) -> np.ndarray:

@@ -24,97 +24,13 @@ stop integrating on an axis while its RC sum is saturated and s_r pushes it furt
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-
 import numpy as np
 import scipy.linalg
 from numba import njit
 
-from ..plant import DEFAULT_PARAMS, PlantParams, rest_state, slow_model
-from .trajectory import Trajectory
-
-PAPER_GAINS = dict(K_0=(200.0, 40.0, 20.0), K_1=(10.0, 5.0, 1.0), K_2=(10.0, 10.0, 2.0),
-                   Q_0=(15.0, 40.0, 25.0), Q_k=(20.0, 20.0, 20.0), N=3, a=(5.0, 5.0, 5.0),
-                   b=(5.0, 5.0, 5.0))
-
-
-def _vec3(value, name):
-    v = np.asarray(value, dtype=float)
-    v = np.full(3, float(v)) if v.ndim == 0 else v.reshape(-1)
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} = {value!r} must be 3 finite numbers")
-    return v
-
-
-def check_weights(params, non_negative, positive) -> None:
-    """ValueError naming the first field of params that is not finite and >= 0 (or > 0)."""
-    for name in non_negative:
-        value = getattr(params, name)
-        if not (np.isfinite(value) and value >= 0):
-            raise ValueError(f"{name} = {value!r} must be a finite non-negative number")
-    for name in positive:
-        value = getattr(params, name)
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value!r} must be positive")
-
-
-@dataclass(frozen=True)
-class SlowParams:
-    """Gains and switches of the slow controller; defaults are the paper's (section 4).
-
-    Diagonal gains as 3-vectors [base, joint 1, joint 2]. ``gamma = None`` takes eq. 42: gamma_i =
-    ``gamma_margin`` max_t |tau_d,i(t)| + ``gamma_floor`` (k_0,i + k_1,i + k_2,i), with tau_d of
-    eq. 40 along q_d on the nominal model at delta = 0 (errata.md; the paper gives no value).
-    LQR weights of the virtual force (eq. 77): Q_s = diag(Qs_delta I_4, Qs_e I_3, Qs_ddelta I_4,
-    Qs_de I_3), R_s = Rs I_3 (the paper gives none; Qs_ddelta = 300 is from docs/reproduction.md,
-    with 1 the virtual force has no measurable effect). The design model is the slow model
-    (eq. 75) of ``nominal`` at the target offset, at rest.
-    """
-
-    K_0: tuple = PAPER_GAINS["K_0"]
-    K_1: tuple = PAPER_GAINS["K_1"]
-    K_2: tuple = PAPER_GAINS["K_2"]
-    Q_0: tuple = PAPER_GAINS["Q_0"]
-    Q_k: tuple = PAPER_GAINS["Q_k"]
-    N: int = 3
-    a: tuple = PAPER_GAINS["a"]
-    b: tuple = PAPER_GAINS["b"]
-    gamma: tuple | None = None
-    gamma_margin: float = 1.5
-    gamma_floor: float = 0.1
-    trajectory: Trajectory = field(default_factory=Trajectory)
-    enable_rc: bool = True
-    enable_virtual_force: bool = True
-    boundary_layer: float = 0.0
-    Qs_delta: float = 1.0e4
-    Qs_e: float = 1.0
-    Qs_ddelta: float = 300.0
-    Qs_de: float = 1.0
-    Rs: float = 1.0
-    rc_leakage: float = 0.0
-    rc_damping: float = 0.0
-    anti_windup: bool = False
-    K_c: tuple = (104.0, 88.0)
-    nominal: PlantParams = DEFAULT_PARAMS
-
-    def __post_init__(self):
-        for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b"):
-            v = _vec3(getattr(self, name), name)
-            if np.any(v < 0):
-                raise ValueError(f"{name} = {tuple(v)} must not be negative")
-            object.__setattr__(self, name, tuple(v))
-        if self.gamma is not None:
-            g = _vec3(self.gamma, "gamma")
-            if np.any(g < 0):
-                raise ValueError(f"gamma = {tuple(g)} must not be negative")
-            object.__setattr__(self, "gamma", tuple(g))
-        if int(self.N) != self.N or self.N < 0:
-            raise ValueError(f"N = {self.N!r} must be a non-negative integer")
-        check_weights(self, ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
-                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"), ("Rs",))
-
-    def replace(self, **changes) -> "SlowParams":
-        return replace(self, **changes)
+from ..plant.decomposition import slow_model
+from ..plant.model import rest_state
+from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
 
 
 def desired_torque(params: SlowParams, t) -> np.ndarray:

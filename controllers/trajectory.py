@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..contract import ParameterError
+
 #: the paper's target (section 4), printed as a constant
 PAPER_TARGET = (1.0, 0.8, 1.2)
 
@@ -30,9 +32,9 @@ class Trajectory:
         cos = np.asarray(self.cos, float).reshape(-1, 3)
         sin = np.asarray(self.sin, float).reshape(-1, 3)
         if cos.shape != sin.shape:
-            raise ValueError("trajectory: cos and sin need the same number of harmonics")
+            raise ParameterError("trajectory: cos and sin need the same number of harmonics")
         if not (np.isfinite(self.period) and self.period > 0):
-            raise ValueError(f"trajectory: period = {self.period!r} must be positive")
+            raise ParameterError(f"period = {self.period!r} must be positive", "period")
         object.__setattr__(self, "cos", cos)
         object.__setattr__(self, "sin", sin)
         object.__setattr__(self, "_k", np.arange(1, cos.shape[0] + 1)[:, None] * self.omega)

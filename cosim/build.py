@@ -1,6 +1,7 @@
 """``flexrobot build``: the three FMUs from the installed flexrobot packages, with pythonfmu.
 
-Each FMU bundles ``flexrobot.plant``, ``flexrobot.controllers`` and ``flexrobot.fmus`` under
+Each FMU bundles ``flexrobot.contract``, ``flexrobot.plant``, ``flexrobot.controllers`` and
+``flexrobot.fmus`` under
 ``resources/flexrobot/`` (byte-identical in the three FMUs of one build, checked at run time by
 a code hash) and a generated entry script with a unique module name ``flexrobot_fmu_<id>``.
 ``build-info.json`` beside the FMUs records the code hash, so that stale FMUs are rebuilt.
@@ -15,7 +16,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..fmus import FMU_UNITS
+from ..contract import BUILTINS, BuildError
 from ..fmus.adapter import BUNDLED_PACKAGES, code_hash, imported_code
 
 DEFAULT_OUT = Path("build/fmus")
@@ -43,10 +44,6 @@ class {mid}(UnitSlave):
 '''
 
 
-class BuildError(RuntimeError):
-    """The FMUs could not be built."""
-
-
 def _stage(dest: Path) -> str:
     """Copy the bundled packages to dest/flexrobot/<name>; return their code hash."""
     _, dirs = imported_code()
@@ -68,10 +65,11 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
         digest = _stage(tmp / "stage")
         scripts = tmp / "scripts"
         scripts.mkdir()
-        for mid, (module, cls, description) in FMU_UNITS.items():
+        for mid, builtin in BUILTINS.items():
+            module, cls = builtin.unit.split(":")
             script = scripts / f"flexrobot_fmu_{mid}.py"
             script.write_text(_SCRIPT.format(mid=mid, module=module, cls=cls, code_hash=digest,
-                                             description=description))
+                                             description=builtin.description))
             try:
                 with contextlib.redirect_stdout(io.StringIO()):
                     path = FmuBuilder.build_FMU(script, dest=out / f"{mid}.fmu",
@@ -92,7 +90,7 @@ def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:
     except (OSError, ValueError):
         return False
     return (info.get("code_hash") == imported_code()[0]
-            and all((out / f"{mid}.fmu").is_file() for mid in FMU_UNITS))
+            and all((out / f"{mid}.fmu").is_file() for mid in BUILTINS))
 
 
 def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
@@ -100,4 +98,4 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
     out = Path(out_dir)
     if not fmus_up_to_date(out):
         return build_fmus(out)
-    return {mid: out / f"{mid}.fmu" for mid in FMU_UNITS}
+    return {mid: out / f"{mid}.fmu" for mid in BUILTINS}

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .engine import Master
-from .fmu import FMUComponent, FMUError, load_description
+from ..contract import BUILTINS, FMUError
+from .components.fmu import FMUComponent, load_description
+from .master import Master
 
 
 @dataclass
@@ -57,7 +58,7 @@ def _physics(mid: str, path: Path) -> Check:
     if mid == "SlowRLC":
         from ..controllers import SlowController
         from ..controllers.units import SlowUnit
-        names = [n for n in SlowUnit().names("input")]
+        names = list(SlowUnit.INPUTS)
         scale = {n: (0.5 if n.startswith("q") else 2.0 if n.startswith("dq") else 0.02) for n in names}
         draws = [{n: float(rng.normal(0, scale[n])) for n in names} for _ in range(500)]
         r, _ = _standalone(path, {}, 0.5, 1e-3, inputs=lambda k: draws[k],
@@ -116,7 +117,6 @@ def check_fmu(path: Path | str) -> list[Check]:
     out.append(Check(f"standalone run with default inputs ({r.steps} steps to t = {r.t_end:g} s)",
                      r.completed, "" if r.completed else r.stop_reason))
     mid = md.coSimulation.modelIdentifier
-    from ..fmus import FMU_UNITS
-    if mid in FMU_UNITS and r.completed:
+    if mid in BUILTINS and r.completed:
         out.append(_physics(mid, path))
     return out

@@ -1,8 +1,9 @@
-"""Thin pythonfmu adapter: one FMI 2.0 Co-Simulation slave over any :class:`flexrobot.plant.unit.Unit`.
+"""Thin pythonfmu adapter: one FMI 2.0 Co-Simulation slave over any :class:`flexrobot.contract.Unit`.
 
 The model description is generated from the unit's variable declaration (names, causality,
 variability, SI units with UnitDefinitions, descriptions, start values, min/max, output
-dependencies, initial unknowns, default experiment). Value references are the declaration order.
+dependencies, initial unknowns, default experiment, an Enumeration type per Enumeration
+variable). Value references are the declaration order.
 
 Robustness (FMI-NOTES.md): no Python exception leaves a callback. A failure (bad parameter at
 initialization, non-finite input, diverging integration, foreign flexrobot code in the process)
@@ -20,18 +21,19 @@ import pickle
 import sys
 import traceback
 from pathlib import Path
-from uuid import uuid1
 from xml.etree.ElementTree import Element, SubElement
 
+import numpy as np
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 
-from ..plant.unit import Unit
+from ..contract import Unit
 from .units import UNIT_DEFINITIONS
 
 #: the flexrobot packages an FMU bundles (byte-identical in the three FMUs of one build)
-BUNDLED_PACKAGES = ("plant", "controllers", "fmus")
-_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+BUNDLED_PACKAGES = ("contract", "plant", "controllers", "fmus")
+#: pythonfmu's variable class of each declared type (an Enumeration is an Integer there)
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String, "Enumeration": Integer}
 
 
 def code_hash(package_dirs) -> str:
@@ -60,14 +62,12 @@ def imported_code() -> tuple[str, dict]:
     return code_hash(dirs), dirs
 
 
-def _variability(var) -> Fmi2Variability:
-    if var.causality == "parameter":
-        return Fmi2Variability.fixed
-    return Fmi2Variability.continuous if var.type == "Real" else Fmi2Variability.discrete
-
-
 class UnitSlave(Fmi2Slave):
-    """Base of the three slaves; a generated subclass per FMU sets UNIT, CODE_HASH, description."""
+    """Base of the three slaves; a generated subclass per FMU sets UNIT, CODE_HASH, description.
+
+    Value references are the declaration order. No callback raises: a value the unit refuses is
+    logged and remembered, and initialization and every later step are then refused.
+    """
 
     UNIT: type[Unit] = Unit
     CODE_HASH: str = ""
@@ -79,19 +79,20 @@ class UnitSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.unit = self.UNIT()
+        self.unit = unit = self.UNIT()
         self._names = [v.name for v in self.UNIT.VARIABLES]  # by value reference
+        # value reference -> ("u" | "y", index) for inputs and outputs: the arrays of the hot path
+        self._slots = [unit._SLOT.get(name) for name in self._names]
+        self._real_plans: dict = {}
         self.failure: str | None = None
         self.start_time = 0.0
         self._initializing = False
         for var in self.UNIT.VARIABLES:
-            name = var.name
-            kwargs_ = dict(causality=getattr(Fmi2Causality, var.causality),
-                           variability=_variability(var), description=var.description,
-                           getter=(lambda n=name: self.unit.values[n]))
-            if var.causality in ("parameter", "input"):
-                kwargs_["setter"] = lambda value, n=name: self.unit.__setitem__(n, value)
-            self.register_variable(_TYPES[var.type](name, start=var.start, **kwargs_))
+            self.register_variable(_TYPES[var.type](
+                var.name, start=var.info().start, causality=getattr(Fmi2Causality, var.causality),
+                variability=getattr(Fmi2Variability, var.variability), description=var.description,
+                getter=lambda n=var.name: self.unit.fmi_value(n),
+                setter=lambda value, n=var.name: self._set_value(n, value)))
         if self.CODE_HASH:
             found, dirs = imported_code()
             if found != self.CODE_HASH:
@@ -121,18 +122,72 @@ class UnitSlave(Fmi2Slave):
             self._fail(f"{_text(what)} failed: {detail}")
             return False
 
-    # ---- values: the hot path of every co-simulation step --------------------------------------
+    # ---- values ---------------------------------------------------------------------------------
+    def _set_value(self, name, value) -> None:
+        try:
+            self.unit[name] = value
+        except Exception as exc:  # noqa: BLE001 - a refused value is reported, never raised
+            self._fail(f"refused: {exc}")
+
+    def _real_plan(self, vrs: tuple):
+        """(array, index array) when every vr is an input (or every one an output), else None."""
+        slots = [self._slots[vr] if 0 <= vr < len(self._slots) else None for vr in vrs]
+        kinds = {s[0] if s else None for s in slots}
+        if len(kinds) != 1 or None in kinds:
+            return None
+        return getattr(self.unit, kinds.pop()), np.array([s[1] for s in slots], dtype=np.intp)
+
+    def _plan(self, vrs):
+        key = tuple(vrs)
+        try:
+            return self._real_plans[key]
+        except KeyError:
+            plan = self._real_plans[key] = self._real_plan(key)
+            return plan
+
+    # The hot path of every co-simulation step: inputs and outputs straight from the unit's arrays.
     def get_real(self, vrs):
         if self._initializing:
             self.unit.outputs_in_initialization()
-        values, names = self.unit.values, self._names
-        return [float(values[names[vr]]) for vr in vrs]
+        plan = self._plan(vrs)
+        if plan is not None:
+            array, index = plan
+            return array[index].tolist()
+        return [float(self._get_any(vr)) for vr in vrs]
 
     def set_real(self, vrs, values):
-        store, names = self.unit.values, self._names
+        plan = self._plan(vrs)
+        if plan is not None:
+            array, index = plan
+            array[index] = values
+            self.unit.stale = True
+        else:
+            self._set_any(vrs, values)
+
+    def _get_any(self, vr):
+        try:
+            return self.unit.fmi_value(self._names[vr])
+        except Exception as exc:  # noqa: BLE001 - never raise into the host
+            self._fail(f"get of value reference {vr} failed: {exc}")
+            return 0
+
+    def _set_any(self, vrs, values) -> None:
         for vr, value in zip(vrs, values):
-            store[names[vr]] = float(value)
-        self.unit.stale = True
+            if 0 <= vr < len(self._names):
+                self._set_value(self._names[vr], value)
+            else:
+                self._fail(f"set of unknown value reference {vr} refused")
+
+    def get_integer(self, vrs):
+        return [int(self._get_any(vr)) for vr in vrs]
+
+    def get_boolean(self, vrs):
+        return [bool(self._get_any(vr)) for vr in vrs]
+
+    def get_string(self, vrs):
+        return [str(self._get_any(vr)) for vr in vrs]
+
+    set_integer = set_boolean = set_string = _set_any
 
     # ---- FMI callbacks -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -184,11 +239,19 @@ class UnitSlave(Fmi2Slave):
                   canGetAndSetFMUstate="true", canSerializeFMUstate="true")
         cs.update({k: str(v).lower() for k, v in model_options.items() if k in cs})
         SubElement(root, "CoSimulation", cs)
-        used = sorted({v.unit for v in variables if v.unit})
+        used = sorted({v.unit for v in variables if v.unit and v.type == "Real"})
         unit_defs = SubElement(root, "UnitDefinitions")
         for unit in used:
             u = SubElement(unit_defs, "Unit", dict(name=unit))
             SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()})
+        enums = [v for v in variables if v.type == "Enumeration"]
+        if enums:
+            types = SubElement(root, "TypeDefinitions")
+            for var in enums:
+                simple = SubElement(SubElement(types, "SimpleType", dict(name=_enum_type(var))),
+                                    "Enumeration")
+                for i, item in enumerate(var.items, start=1):
+                    SubElement(simple, "Item", dict(name=item, value=str(i)))
         cats = SubElement(root, "LogCategories")
         for name, descr in self.log_categories.items():
             SubElement(cats, "Category", dict(name=name, description=descr))
@@ -199,19 +262,19 @@ class UnitSlave(Fmi2Slave):
         outputs = []
         for vr, var in enumerate(variables):
             attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
-                         causality=var.causality, variability=_variability(var).name)
+                         causality=var.causality, variability=var.variability)
             if var.causality == "output":
                 attrs["initial"] = "calculated"
                 outputs.append((vr, var))
             elif var.causality == "input":
                 inputs.append(vr)
             sv = SubElement(mv, "ScalarVariable", attrs)
-            type_attrs = {}
+            type_attrs = {"declaredType": _enum_type(var)} if var.items else {}
             if var.causality != "output":
-                type_attrs["start"] = _xml_value(var.start, var.type)
+                type_attrs["start"] = _xml_value(var.info().start, var.type)
             if var.type == "Real" and var.unit:
                 type_attrs["unit"] = var.unit
-            if var.type in ("Real", "Integer"):
+            if var.type in ("Real", "Integer", "Enumeration"):
                 if var.min is not None:
                     type_attrs["min"] = _xml_value(var.min, var.type)
                 if var.max is not None:
@@ -233,11 +296,16 @@ def _text(what) -> str:
     return what() if callable(what) else what
 
 
+def _enum_type(var) -> str:
+    """The name of an Enumeration variable's type in TypeDefinitions."""
+    return f"{var.name}_type"
+
+
 def _xml_value(value, type_: str) -> str:
     if type_ == "Real":
         return f"{float(value):.17g}"
     if type_ == "Boolean":
         return "true" if value else "false"
-    if type_ == "Integer":
+    if type_ in ("Integer", "Enumeration"):
         return str(int(value))
     return str(value)

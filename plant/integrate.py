@@ -23,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..contract import IntegrationError, ParameterError
+from .declaration import METHODS, check_integrator
 from .model import N_X, _derivative
 from .params import DEFAULT_PARAMS, PlantParams
-
-METHODS = ("dopri5", "rk4")
 
 # Dormand-Prince 5(4) tableau.
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -124,10 +124,6 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
     return y, dt, steps, STATUS_STEP_LIMIT
 
 
-class IntegrationError(ArithmeticError):
-    """The plant's integration failed over a communication step (non-finite state or step limit)."""
-
-
 @dataclass
 class Integrator:
     """Advances the plant state over communication steps with the input held.
@@ -145,12 +141,9 @@ class Integrator:
     dt: float = 1e-4
 
     def __post_init__(self):
-        if self.method not in METHODS:
-            raise ValueError(f"integrator method must be one of {METHODS}, got {self.method!r}")
-        for name in ("rtol", "atol", "max_substep", "dt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"integrator {name} = {value!r} must be a finite positive number")
+        check_integrator(self.method, self.rtol, self.atol, self.max_substep)
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ParameterError(f"dt = {self.dt!r} must be a finite positive number", "dt")
 
     def advance(self, x, u, h: float) -> np.ndarray:
         """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds."""

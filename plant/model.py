@@ -47,13 +47,6 @@ P_L0, P_L1, P_J0, P_KB, P_KD, P_KM, P_JM, P_L2, P_M, P_W = 0, 1, 2, 3, 4, 8, 10,
 
 N_Q = 10  # generalized coordinates
 N_X = 20  # state
-COORDINATES = ("q_b", "q_0", "q_1", "q_2", "delta_11", "delta_12", "delta_21", "delta_22",
-               "q_m1", "q_m2")
-VELOCITIES = tuple("d" + name for name in COORDINATES)
-STATE_NAMES = COORDINATES + VELOCITIES
-INPUT_NAMES = ("tau_0", "tau_m1", "tau_m2")
-#: The paper's initial state (section 4).
-INITIAL_STATE = np.array([0.0, 1.9, 0.7, 0.5, 0, 0, 0, 0, 0.7, 0.5] + [0.0] * 10)
 
 
 # ---- compiled kernels --------------------------------------------------------------------------

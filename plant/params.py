@@ -13,6 +13,8 @@ from functools import cached_property
 
 import numpy as np
 
+from ..contract import ParameterError
+
 #: name -> (unit, description), for every physical field of PlantParams (declared once; the FMU
 #: and the documentation read it from here).
 PARAMETER_INFO: dict[str, tuple[str, str]] = {
@@ -42,8 +44,8 @@ class PlantParams:
     eq. 7, ``k_delta_ij = EI_i (j pi / l_i)^4 l_i / 2`` (errata.md); it exists only to compare
     with the paper.
 
-    Raises ``ValueError`` naming the field and its value when a mass, length, inertia or
-    stiffness is not a finite positive number.
+    Raises :class:`~flexrobot.contract.ParameterError` (a ValueError) naming the first field
+    that is not a finite positive number, and its value.
     """
 
     m_0: float = 40.0
@@ -63,7 +65,6 @@ class PlantParams:
     printed_modal_stiffness: bool = False
 
     def __post_init__(self) -> None:
-        problems = []
         for name in PARAMETER_INFO:
             value = getattr(self, name)
             try:
@@ -71,11 +72,8 @@ class PlantParams:
             except TypeError:
                 ok = False
             if not ok:
-                problems.append(f"{name} = {value!r} must be a finite positive number")
-            else:
-                object.__setattr__(self, name, float(value))
-        if problems:
-            raise ValueError("invalid plant parameters: " + "; ".join(problems))
+                raise ParameterError(f"{name} = {value!r} must be a finite positive number", name)
+            object.__setattr__(self, name, float(value))
 
     def replace(self, **changes) -> "PlantParams":
         """A copy with some fields changed (validated again)."""

@@ -21,9 +21,9 @@ H = 1e-3
 
 
 def _closed_loop(fmu_dir, n_steps, algorithm="gauss-seidel", fast=None):
-    from flexrobot.cosim.engine import Master, connect_by_name
+    from flexrobot.cosim.master import Master, connect_by_name
     from flexrobot.cosim.paper import PAPER_COMPONENTS, PAPER_WIRING
-    from flexrobot.cosim.fmu import FMUComponent
+    from flexrobot.cosim import FMUComponent
 
     comps = {n: FMUComponent(n, Path(fmu_dir) / f"{mid}.fmu") for n, mid in PAPER_COMPONENTS.items()}
     record = ["plant.q_0", "plant.q_1", "plant.q_2", "plant.delta_11", "plant.sigma_1", "slow.tau_0",

@@ -17,7 +17,7 @@ import pytest
 
 from flexrobot.controllers.slow import gamma_eq42
 from flexrobot.controllers.units import FastUnit, SlowUnit
-from flexrobot.cosim.direct import closed_loop
+from flexrobot.cosim.paper import closed_loop
 from flexrobot.plant.integrate import Integrator
 
 FAST_IDENTITY = {"Qf_base": 1.0, "Qf_dbase": 1.0, "Qf_joint": 1.0, "Qf_djoint": 1.0, "Rf": 1.0}

@@ -8,7 +8,7 @@ import flexrobot.plant as plant
 from flexrobot.controllers import (FastController, FastParams, SlowController, SlowParams,
                                    Trajectory, fast_gain, virtual_force_model)
 from flexrobot.controllers.units import FastUnit, SlowUnit
-from flexrobot.plant.unit import ParameterError, StepError
+from flexrobot.contract import ParameterError, StepError
 
 RNG = np.random.default_rng(7)
 

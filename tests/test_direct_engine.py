@@ -4,8 +4,8 @@ import numpy as np
 
 import flexrobot.plant as plant
 from flexrobot.controllers import FastController, FastParams, SlowController
-from flexrobot.cosim.direct import closed_loop, paper_system
-from flexrobot.cosim.engine import coupling_report
+from flexrobot.cosim.paper import closed_loop, paper_system
+from flexrobot.cosim.master import coupling_report
 
 FAST = {"Rf": 1000.0}
 H = 1e-3

@@ -10,24 +10,20 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from flexrobot.cosim.direct import closed_loop
-from flexrobot.fmus import FMU_UNITS
+from flexrobot.cosim.paper import closed_loop
+from flexrobot.contract import BUILTINS, declaration
 
-MIDS = list(FMU_UNITS)
+MIDS = list(BUILTINS)
 
 
 @pytest.mark.parametrize("mid", MIDS)
 def test_model_description_validates_and_matches_declaration(fmu_dir, mid):
-    import importlib
-
     path = str(fmu_dir / f"{mid}.fmu")
     assert validate_fmu(path) == []
     md = read_model_description(path, validate=True)
     assert md.coSimulation.modelIdentifier == mid
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    module, cls, _ = FMU_UNITS[mid]
-    unit = getattr(importlib.import_module(module), cls)
-    declared = {v.name: v for v in unit.VARIABLES}
+    declared = {v.name: v for v in declaration(mid)}
     assert [v.name for v in md.modelVariables] == list(declared)
     units = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
@@ -113,7 +109,7 @@ def test_fmus_load_and_step_in_ecos(run_worker):
 
 
 def test_cli_build_and_check(tmp_path):
-    cli = [sys.executable, "-m", "flexrobot.cosim.cli"]
+    cli = [sys.executable, "-m", "flexrobot.cli"]
     proc = subprocess.run(cli + ["build", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     for mid in MIDS:

@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from flexrobot.cosim.engine import Connection, Master, coupling_report, step_order
-from flexrobot.cosim.fmu import FMUComponent
+from flexrobot.cosim.master import Connection, Master, coupling_report, step_order
+from flexrobot.cosim import FMUComponent
 
 TOYS_DIR = Path(__file__).with_name("toy_fmus")
 SAMPLERS = {"Spring": True, "Copy": True, "Mass": False, "Integrator": False, "Stepper": False}

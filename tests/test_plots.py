@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 
-from flexrobot.cosim.plots import plot_results  # noqa: E402
-from flexrobot.cosim import plots  # noqa: E402
+from flexrobot.visuals.plots import plot_results  # noqa: E402
+from flexrobot.visuals import plots  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 ALL = ["tracking.png", "error_log10.png", "base_joint_deformation.png", "modal_coordinates.png",

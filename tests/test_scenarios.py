@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexrobot.cosim.run import run_scenario
+from flexrobot.cosim import run_scenario
 from flexrobot.cosim.scenario import ScenarioError, load_scenario, read_toml
 
 SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.toml"))
 PAPER = next(p for p in SCENARIOS if p.stem == "paper-ilrci")
-CLI = [sys.executable, "-m", "flexrobot.cosim.cli"]
+CLI = [sys.executable, "-m", "flexrobot.cli"]
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -124,10 +124,11 @@ def test_cli_run_explain_and_exit_codes(tmp_path):
     # a check that fails makes the run exit 1, with the results written
     out = tmp_path / "r"
     proc = subprocess.run(CLI + ["run", str(PAPER), "--engine", "direct", "--quiet", "--out", str(out),
-                                 "--set", "experiment.stop_time=16", "--set", "slow.K0_2=0.0"],
+                                 "--set", "experiment.stop_time=1", "--set", "slow.K0_0=400"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 1, proc.stdout + proc.stderr
-    assert "FAIL" in proc.stdout and (out / "results.csv").is_file()
+    assert "FAIL    eq. 49: |tau_0|" in proc.stdout and (out / "results.csv").is_file()
+    assert "SKIPPED tracks q_d: axis 0: the run ends at t = 1 s" in proc.stdout
     proc = subprocess.run(CLI + ["run", str(PAPER), "--set", "fast.Rf"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stderr.startswith("error: --set 'fast.Rf': expected KEY=VALUE")
 

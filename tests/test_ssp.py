@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from flexrobot.cosim import cli
-from flexrobot.cosim.engine import Master
-from flexrobot.cosim.run import _components, run_scenario
+from flexrobot import cli
+from flexrobot.cosim import Master
+from flexrobot.cosim import make_components, run_scenario
 from flexrobot.cosim.scenario import ScenarioError, load_scenario
-from flexrobot.cosim.ssp import NS, SSD_NAME, SSPWarning, export_ssp, import_ssp, validate_ssd
+from flexrobot.cosim.scenario.ssp import NS, SSD_NAME, SSPWarning, export_ssp, import_ssp, validate_ssd
 
 ROOT = Path(__file__).parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
@@ -242,7 +242,8 @@ def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
     rc = cli.main(["run", str(out), "--quiet", "--out", str(tmp_path / "res"), "--fmu-dir", str(fmu_dir)])
     captured = capsys.readouterr()
     assert "paper-ilrci: completed (t = 0.05 s, 50 steps" in captured.out, captured.err
-    assert rc == 1 and "FAIL  tracks q_d: axis 0" in captured.out  # the checks came along; 0.05 s is too short
+    # the checks came along; 0.05 s is too short for those over [15, 20] s, which are skipped
+    assert rc == 0 and "SKIPPED tracks q_d: axis 0: the run ends at t = 0.05 s" in captured.out
     assert (tmp_path / "res" / "results.csv").is_file()
     assert cli.main(["export", str(PAPER), "--ssp", str(tmp_path / "x.zip")]) == 2
     assert cli.main(["export", str(tmp_path / "missing.toml"), "--ssp", str(out)]) == 2
@@ -274,7 +275,7 @@ def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(paper_
 def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir):
     ssp, _ = paper_ssp
     scenario = load_scenario(ssp, {**JACOBI, "experiment.initialization": "simultaneous"})
-    comps = _components(scenario, "fmpy", fmu_dir)
+    comps = make_components(scenario, "fmpy", fmu_dir)
     step_ns = round(H * 1e9)
     for comp in comps.values():
         def do_step(t, h, _step=comp.do_step):

@@ -1,25 +1,28 @@
 """Any FMI 2.0 Co-Simulation FMU as a master component, on fmpy's FMU2Slave.
 
-Value references are batched per call (one setReal / getReal per component and step). The FMU's
-log messages are kept, so that a Discard or an error reaches the user with the FMU's own reason.
-After an fmi2Fatal (or an error) no further call is made into that instance (FMI-NOTES.md).
+The connected Real values cross in one raw ``fmi2SetReal`` / ``fmi2GetReal`` per component and
+step, on preallocated arrays: the inputs from an array the master fills, the outputs straight into
+the master's bus. Other types go through fmpy's typed calls. The FMU's log messages are kept, so
+that a Discard or an error reaches the user with the FMU's own reason. After an fmi2Fatal (or an
+error) no further call is made into that instance (FMI-NOTES.md).
 """
 
 from __future__ import annotations
 
+import atexit
+import ctypes
 import shutil
 import tempfile
+from ctypes import CDLL, byref
 from pathlib import Path
 
-import atexit
-from ctypes import CDLL, byref
-
+import numpy as np
 from fmpy import extract, platform as fmpy_platform, read_model_description, sharedLibraryExtension
 from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 from fmpy.logging import addLoggerProxy
 
-from .engine import ComponentError, VarInfo
+from ...contract import ComponentError, FMUError, VarInfo
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
@@ -66,10 +69,6 @@ def extracted(path: Path, model_identifier: str) -> Path:
     return unzipdir
 
 
-class FMUError(ValueError):
-    """The file is not a usable FMI 2.0 Co-Simulation FMU."""
-
-
 def load_description(path: Path):
     """The model description of an FMI 2.0 Co-Simulation FMU; FMUError naming the problem."""
     path = Path(path)
@@ -80,9 +79,11 @@ def load_description(path: Path):
     except Exception as exc:  # fmpy raises many types for a broken file
         raise FMUError(f"{path}: not a valid FMU ({exc})") from exc
     if md.fmiVersion != "2.0":
-        raise FMUError(f"{path}: FMI {md.fmiVersion} is not supported (FMI 2.0 only)")
+        raise FMUError(f"{path}: FMI {md.fmiVersion} is not supported: flexrobot's master runs "
+                       f"FMI 2.0 Co-Simulation FMUs")
     if md.coSimulation is None:
-        raise FMUError(f"{path}: not a Co-Simulation FMU")
+        raise FMUError(f"{path}: a Model Exchange FMU (no Co-Simulation interface): flexrobot's "
+                       f"master runs FMI 2.0 Co-Simulation FMUs")
     return md
 
 
@@ -94,9 +95,30 @@ def variable_infos(md) -> dict:
             deps[unknown.variable.name] = True
         else:
             deps[unknown.variable.name] = any(d.causality == "input" for d in unknown.dependencies)
-    return {v.name: VarInfo(v.name, v.causality, v.type, v.unit or (v.declaredType.unit if v.declaredType else "") or "",
-                            deps.get(v.name, v.causality == "output"), v.variability or "")
-            for v in md.modelVariables}
+    out = {}
+    for v in md.modelVariables:
+        declared = v.declaredType
+        items = tuple((i.name, int(i.value)) for i in declared.items) if declared is not None and declared.items else ()
+        lo = v.min if v.min is not None else (declared.min if declared is not None else None)
+        hi = v.max if v.max is not None else (declared.max if declared is not None else None)
+        out[v.name] = VarInfo(
+            v.name, v.causality, v.type, v.unit or (declared.unit if declared else "") or "",
+            deps.get(v.name, v.causality == "output"), v.variability or "", _start(v), _number(lo),
+            _number(hi), items, v.description or "")
+    return out
+
+
+def _number(text):
+    return None if text is None else float(text)
+
+
+def _start(v):
+    if v.start is None:
+        return None
+    try:
+        return {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda x: x)(v.start)
+    except (TypeError, ValueError):
+        return v.start
 
 
 class FMUComponent:
@@ -108,23 +130,27 @@ class FMUComponent:
         self.md = load_description(self.path)
         self.variables = variable_infos(self.md)
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values() if v.causality == "output")
+        self.can_get_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
         self._vars = {v.name: v for v in self.md.modelVariables}
         self.unzipdir = extracted(self.path, self.md.coSimulation.modelIdentifier)
         self.fmu: fmi2.FMU2Slave | None = None
         self.messages: list[str] = []
         self._dead = False
-        self._refs: dict = {}
+        self._start: dict = {}
         self._t = 0.0
 
-    # ---- logging -------------------------------------------------------------------------------
+    # ---- errors --------------------------------------------------------------------------------
     def _reason(self, exc) -> str:
         status = _STATUS.get(getattr(exc, "status", None), "error")
         detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
         return f"{exc.__class__.__name__} ({status}){': ' + detail if detail else ''}"
 
-    def _call(self, what, fn, *args):
+    def _alive(self, what) -> None:
         if self._dead:
             raise ComponentError(self.name, self._t, f"{what}: instance unusable after an earlier error")
+
+    def _call(self, what, fn, *args):
+        self._alive(what)
         try:
             return fn(*args)
         except FMICallException as exc:
@@ -132,109 +158,108 @@ class FMUComponent:
                 self._dead = True
             raise ComponentError(self.name, self._t, f"{what} failed: {self._reason(exc)}") from exc
 
-    # ---- values --------------------------------------------------------------------------------
-    def _plan(self, names):
-        key = tuple(names)
-        plan = self._refs.get(key)
-        if plan is None:
-            by_type = {}
-            for i, n in enumerate(names):
-                v = self._vars[n]
-                by_type.setdefault(v.type, ([], []))
-                by_type[v.type][0].append(v.valueReference)
-                by_type[v.type][1].append(i)
-            plan = self._refs[key] = list(by_type.items())
-        return plan
-
-    def _real_arrays(self, names):
-        """Preallocated (value references, values) ctypes arrays when all names are Reals."""
-        key = ("real",) + tuple(names)
-        arrays = self._refs.get(key)
-        if arrays is None:
-            plan = self._plan(names)
-            if len(plan) != 1 or plan[0][0] != "Real":
-                arrays = False
-            else:
-                n = len(names)
-                arrays = ((fmi2.fmi2ValueReference * n)(*plan[0][1][0]), (fmi2.fmi2Real * n)(), n)
-            self._refs[key] = arrays
-        return arrays
-
-    def _status(self, what, status):
+    def _status(self, what, status) -> None:
         if status > 1:  # worse than fmi2Warning
             self._dead = self._dead or status >= 3
             exc = FMICallException(function=what, status=status)
             raise ComponentError(self.name, self._t, f"{what} failed: {self._reason(exc)}")
 
-    def _set(self, names, values):
+    # ---- typed values by name (setup, events, recording) ---------------------------------------
+    def _groups(self, names):
+        """[(type, value references, positions)] of the named variables."""
+        groups = {}
+        for i, n in enumerate(names):
+            v = self._vars[n]
+            vrs, idx = groups.setdefault("Integer" if v.type == "Enumeration" else v.type, ([], []))
+            vrs.append(v.valueReference)
+            idx.append(i)
+        return [(t, vrs, idx) for t, (vrs, idx) in groups.items()]
+
+    def _fmi(self, name, value):
+        """An Enumeration value given by its item's name as the item's value."""
+        items = self.variables[name].items
+        return dict(items).get(value, value) if items and isinstance(value, str) else value
+
+    def set(self, names, values) -> None:
         fmu = self.fmu
-        arrays = self._real_arrays(names)
-        if arrays:  # the hot path: one raw fmi2SetReal on preallocated arrays
-            if self._dead:
-                raise ComponentError(self.name, self._t, "setReal: instance unusable after an earlier error")
-            vrs, vals, n = arrays
-            vals[:] = values
-            self._status("setReal", self._raw_set(fmu.component, vrs, n, vals))
-            return
-        for type_, (vrs, idx) in self._plan(names):
-            vals = [values[i] for i in idx]
-            if type_ == "Real":
-                self._call("setReal", fmu.setReal, vrs, vals)
-            elif type_ in ("Integer", "Enumeration"):
-                self._call("setInteger", fmu.setInteger, vrs, [int(v) for v in vals])
-            elif type_ == "Boolean":
-                self._call("setBoolean", fmu.setBoolean, vrs, [bool(v) for v in vals])
-            elif type_ == "String":
-                self._call("setString", fmu.setString, vrs, [str(v) for v in vals])
+        setters = {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
+                   "Boolean": (fmu.setBoolean, bool), "String": (fmu.setString, str)}
+        for type_, vrs, idx in self._groups(names):
+            setter, conv = setters[type_]
+            self._call("set" + type_, setter, vrs, [conv(self._fmi(names[i], values[i])) for i in idx])
+
+    def get(self, names) -> list:
+        fmu = self.fmu
+        getters = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Boolean": fmu.getBoolean,
+                   "String": fmu.getString}
+        out = [0.0] * len(names)
+        for type_, vrs, idx in self._groups(names):
+            for i, v in zip(idx, self._call("get" + type_, getters[type_], vrs)):
+                out[i] = v.decode() if isinstance(v, bytes) else (v if type_ == "String" else float(v))
+        return out
 
     # ---- component protocol ----------------------------------------------------------------------
     def setup(self, start_values: dict, t0: float, t_end: float) -> None:
         self._t = t0
         md = self.md
         self.fmu = fmi2.FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
         try:
             _SINKS[self.name] = self.messages
             self.fmu.instantiate(callbacks=_CALLBACKS, loggingOn=True)
         except Exception as exc:
             self.fmu = None
-            raise ComponentError(self.name, t0, f"instantiate failed: {exc}") from exc
+            detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
+            raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
+                                 + (f": {detail}" if detail else "")) from exc
         # the raw C functions (fmpy has set their argument types), called on the hot path
         dll = self.fmu.dll
         self._raw_set, self._raw_get, self._raw_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
         self._call("setupExperiment", self.fmu.setupExperiment, None, t0, None)
+        self._start = dict(start_values)
         if start_values:
-            names = list(start_values)
-            self._set(names, [start_values[n] for n in names])
+            self.set(list(start_values), list(start_values.values()))
         self._call("enterInitializationMode", self.fmu.enterInitializationMode)
+
+    def bind(self, inputs, outputs, out):
+        """Real inputs and outputs on the raw calls; other types through fmpy's typed calls."""
+        self._out = out
+        self._in_names, self._out_names = list(inputs), list(outputs)
+        reals = all(self.variables[n].type == "Real" for n in (*inputs, *outputs))
+        self._fast = reals
+        n_in, n_out = len(inputs), len(outputs)
+        inbuf = np.array([float(self._start.get(n, self.variables[n].start or 0.0)) for n in inputs])
+        if not reals:
+            self._inbuf = inbuf
+            return inbuf
+        self._in_vrs = (fmi2.fmi2ValueReference * n_in)(*[self._vars[n].valueReference for n in inputs])
+        self._in_vals = (fmi2.fmi2Real * n_in)(*inbuf)
+        self._out_vrs = (fmi2.fmi2ValueReference * n_out)(*[self._vars[n].valueReference for n in outputs])
+        self._out_ptr = out.ctypes.data_as(ctypes.POINTER(fmi2.fmi2Real))
+        self._n_in, self._n_out = n_in, n_out
+        return np.ctypeslib.as_array(self._in_vals) if n_in else inbuf
+
+    def push_inputs(self) -> None:
+        if not self._fast:
+            return self.set(self._in_names, self._inbuf.tolist())
+        self._alive("setReal")
+        self._status("setReal", self._raw_set(self.fmu.component, self._in_vrs, self._n_in, self._in_vals))
+
+    def pull_outputs(self) -> None:
+        if not self._out_names:
+            return
+        if not self._fast:
+            self._out[:] = self.get(self._out_names)
+            return
+        self._alive("getReal")
+        self._status("getReal", self._raw_get(self.fmu.component, self._out_vrs, self._n_out, self._out_ptr))
 
     def exit_initialization(self) -> None:
         self._call("exitInitializationMode", self.fmu.exitInitializationMode)
 
-    def set_inputs(self, names, values) -> None:
-        self._set(names, values)
-
-    def get_outputs(self, names) -> list:
-        arrays = self._real_arrays(names)
-        if arrays:
-            if self._dead:
-                raise ComponentError(self.name, self._t, "getReal: instance unusable after an earlier error")
-            vrs, vals, n = arrays
-            self._status("getReal", self._raw_get(self.fmu.component, vrs, n, vals))
-            return vals[:]
-        plan = self._plan(names)
-        out = [0.0] * len(names)
-        getters = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
-                   "Enumeration": self.fmu.getInteger, "Boolean": self.fmu.getBoolean}
-        for type_, (vrs, idx) in plan:
-            for i, v in zip(idx, self._call("get" + type_, getters[type_], vrs)):
-                out[i] = float(v)
-        return out
-
     def do_step(self, t: float, h: float) -> None:
         self._t = t
-        if self._dead:
-            raise ComponentError(self.name, t, "doStep: instance unusable after an earlier error")
+        self._alive("doStep")
         self._status("doStep", self._raw_step(self.fmu.component, t, h, fmi2.fmi2True))
 
     def terminate(self) -> None:

@@ -49,6 +49,8 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
+from ...contract import BUILTINS, ScenarioError, catalogue
+
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -99,10 +101,11 @@ def _py_value(type_: str, text: str):
 # ---- export -------------------------------------------------------------------------------------
 
 def _variables(spec):
-    from .fmu import load_description, variable_infos
-    from .scenario import builtin_variables
+    if spec.builtin:
+        return catalogue(spec.fmu)
+    from ..components.fmu import load_description, variable_infos
 
-    return builtin_variables(spec.fmu) if spec.builtin else variable_infos(load_description(Path(spec.fmu)))
+    return variable_infos(load_description(Path(spec.fmu)))
 
 
 def ssp_warnings(scenario) -> list[str]:
@@ -177,10 +180,11 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
         for v in variables.values():
             kind = v.causality if v.causality in ("input", "output") else (
                 "parameter" if v.causality == "parameter" and v.name in spec.parameters else None)
-            if kind is None or v.type not in _TYPES:
+            type_ = "Integer" if v.type == "Enumeration" else v.type
+            if kind is None or type_ not in _TYPES:
                 continue
             conn = etree.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=kind)
-            etree.SubElement(conn, _q("ssc", v.type))
+            etree.SubElement(conn, _q("ssc", type_))
         if spec.parameters:
             bindings = etree.SubElement(comp, _q("ssd", "ParameterBindings"))
             binding = etree.SubElement(bindings, _q("ssd", "ParameterBinding"))
@@ -188,10 +192,12 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
             pset = etree.SubElement(values, _q("ssv", "ParameterSet"), version="1.0", name=PARAMETER_SET)
             params = etree.SubElement(pset, _q("ssv", "Parameters"))
             for pname, value in spec.parameters.items():
-                type_ = variables[pname].type
+                v = variables[pname]
+                if v.items:  # an Enumeration is set as the Integer of its item, as FMI 2.0 does
+                    value = dict(v.items).get(value, value)
                 p = etree.SubElement(params, _q("ssv", "Parameter"), name=pname)
-                etree.SubElement(p, _q("ssv", type_ if type_ in _TYPES else "Integer"),
-                                 value=_xml_value(type_, value))
+                type_ = v.type if v.type in _TYPES else "Integer"
+                etree.SubElement(p, _q("ssv", type_), value=_xml_value(type_, value))
     if scenario.connections:
         conns = etree.SubElement(system, _q("ssd", "Connections"))
         for c in scenario.connections:
@@ -220,12 +226,12 @@ def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
     Built-in FMUs come from ``fmu_dir`` (default build/fmus), built first where missing or stale.
     Raises ScenarioError for an invalid scenario.
     """
-    from .scenario import load_scenario
+    from .load import load_scenario
 
     scenario = load_scenario(source, overrides)
     built = {}
     if any(s.builtin for s in scenario.components.values()):
-        from .build import DEFAULT_OUT, ensure_fmus
+        from ..build import DEFAULT_OUT, ensure_fmus
 
         built = ensure_fmus(fmu_dir or DEFAULT_OUT)
     resources = _resource_names(scenario, built)
@@ -289,15 +295,14 @@ def _extract(ssp: Path, members: list[str]) -> Path:
 
 def builtin_of(fmu_path: Path) -> str | None:
     """The built-in model identifier when the FMU is one of ours built from the code imported now."""
-    from ..fmus import FMU_UNITS
-    from ..fmus.adapter import imported_code
+    from ...fmus.adapter import imported_code
 
     try:
         with zipfile.ZipFile(fmu_path) as z:
             md = etree.fromstring(z.read("modelDescription.xml"))
             cs = md.find("CoSimulation")
             mid = cs.get("modelIdentifier") if cs is not None else None
-            if mid not in FMU_UNITS:
+            if mid not in BUILTINS:
                 return None
             script = z.read(f"resources/flexrobot_fmu_{mid}.py").decode("utf-8", "replace")
     except (KeyError, OSError, zipfile.BadZipFile, etree.XMLSyntaxError):
@@ -340,7 +345,6 @@ def import_ssp(path) -> dict:
     ScenarioError for what is not supported (nested systems, system connectors, transformations
     on connections, non-FMU components).
     """
-    from .scenario import ScenarioError
 
     ssp = Path(path)
     origin = str(ssp)
@@ -451,7 +455,7 @@ def import_ssp(path) -> dict:
         mid = builtin_of(fmu_path)
         entry = {"fmu": mid or str(fmu_path)}
         if comp["parameters"]:
-            entry["parameters"] = comp["parameters"]
+            entry["parameters"] = _item_names(comp["parameters"], mid, fmu_path)
         data["components"][name] = entry
     if connections:
         data["connections"] = [{"from": c["from"], "to": c["to"][0] if len(c["to"]) == 1 else c["to"]}
@@ -460,6 +464,22 @@ def import_ssp(path) -> dict:
         if key in extra:
             data[key] = extra[key]
     return data
+
+
+def _item_names(params: dict, mid: str | None, fmu_path: Path) -> dict:
+    """The parameters with each Enumeration value (an Integer in SSP) as its item's name."""
+    if mid:
+        variables = catalogue(mid)
+    else:
+        from ..components.fmu import load_description, variable_infos
+
+        variables = variable_infos(load_description(fmu_path))
+    out = {}
+    for name, value in params.items():
+        v = variables.get(name)
+        names = {x: n for n, x in v.items} if v is not None and v.items else {}
+        out[name] = names.get(value, value) if isinstance(value, int) else value
+    return out
 
 
 def _safe_name(name: str) -> str:

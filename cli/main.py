@@ -1,0 +1,203 @@
+"""The ``flexrobot`` command: git-like subcommands, each over one library function.
+
+Exit codes, everywhere: 0 done (and the checks passed), 1 a check failed or a run stopped (or an
+internal error: a short line, the traceback with ``--debug``), 2 the user's mistake: one
+``error:`` line per problem, naming the file, the key and the reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import version
+from pathlib import Path
+
+from ..contract import FlexrobotError, UsageError, UserError
+
+EXIT_CODES = """exit codes: 0 done (and the scenario's checks passed); 1 a check failed, a run stopped
+or an internal error (--debug shows its traceback); 2 a mistake in the input (one 'error:' line
+per problem, naming the file, the key and the reason)"""
+
+
+def _overrides(args) -> dict:
+    overrides = {}
+    for item in getattr(args, "set", None) or []:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE, e.g. slow.Qs_ddelta=300")
+        overrides[key.strip()] = parse_value(value)
+    return overrides
+
+
+def parse_value(text: str):
+    """A --set value as TOML reads it (true, 3, 1e-3, "text", [1, 2]); else the text itself."""
+    from ..cosim.scenario.load import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _build(args) -> int:
+    from ..cosim.build import build_fmus
+
+    for path in build_fmus(args.out).values():
+        print(f"built {path}")
+    return 0
+
+
+def _check(args) -> int:
+    from ..cosim.check import check_fmu
+
+    results = check_fmu(args.fmu)
+    for r in results:
+        print(r)
+    failed = sum(not r.passed for r in results)
+    print(f"{args.fmu}: {'all checks passed' if not failed else f'{failed} check(s) failed'}")
+    return 1 if failed else 0
+
+
+def _export(args) -> int:
+    import warnings
+
+    from ..cosim.scenario.ssp import export_ssp
+
+    if args.ssp.suffix.lower() != ".ssp":
+        raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # printed below, one line each
+        found = export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir)
+    for w in found:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"wrote {args.ssp}")
+    return 0
+
+
+def _scenarios(args) -> int:
+    from ..cosim.scenario import read_toml, shipped_scenarios
+
+    for name, path in shipped_scenarios().items():
+        text = read_toml(path).get("description", "").strip().splitlines()
+        print(f"{name:28s} {text[0] if text else ''}")
+    return 0
+
+
+def _run(args) -> int:
+    from ..cosim.results import default_results_dir
+    from ..cosim.run import run_scenario
+    from ..cosim.scenario import load_scenario
+
+    overrides = _overrides(args)
+    scenario = load_scenario(args.scenario, overrides)
+    if args.explain:
+        return _explain(scenario, args)
+    out = args.out or default_results_dir(scenario.name, overrides, args.engine)
+    summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
+                           fmu_dir=args.fmu_dir, checks=not args.no_checks,
+                           progress=not args.quiet and sys.stderr.isatty())
+    status = "completed" if summary["completed"] else f"stopped: {summary['stop_reason']}"
+    print(f"{summary['scenario']}: {status} (t = {summary['t_end']:g} s, {summary['steps']} steps, "
+          f"{summary['wall_time_s']:.2f} s wall, engine {summary['engine']})")
+    m = summary["metrics"]
+    if "final_error" in m:
+        print("  final error [base, joint 1, joint 2]: " + ", ".join(f"{e:.3g}" for e in m["final_error"]) + " rad")
+    for c in summary["checks"]:
+        print(f"  {c['status'].upper():7s} {c['name']}: {c['detail']}")
+    print(f"  results in {out}/")
+    return 0 if summary["passed"] else 1
+
+
+def _explain(scenario, args) -> int:
+    from ..cosim.components import make_components
+    from ..cosim.master import coupling_report
+
+    comps = make_components(scenario, args.engine, args.fmu_dir)
+    report = coupling_report(comps, scenario.connections, scenario.algorithm, scenario.order)
+    print(f"{scenario.name}: {report['algorithm']}, evaluation order: {' -> '.join(report['order'])}")
+    for row in report["connections"]:
+        note = " (breaks an algebraic loop)" if row.get("breaks_loop") else ""
+        print(f"  {row['connection']}: delay {row['delay_steps']} step(s){note}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the traceback of an error")
+    parser = argparse.ArgumentParser(
+        prog="flexrobot", parents=[common], epilog=EXIT_CODES,
+        description="Fully flexible space robot: plant, ILRCI controllers, FMUs and co-simulation.")
+    parser.add_argument("--version", action="version", version=f"flexrobot {version('flexrobot')}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def command(name, func, help_):
+        p = sub.add_parser(name, parents=[common], help=help_, description=help_, epilog=EXIT_CODES)
+        p.set_defaults(func=func)
+        return p
+
+    def overrides(p, what="override a parameter or key, e.g. slow.Qs_ddelta=300 or experiment.stop_time=5"):
+        p.add_argument("--set", action="append", metavar="KEY=VALUE", help=what)
+
+    p = command("build", _build, "build the three FMUs")
+    p.add_argument("--out", type=Path, default=Path("build/fmus"), help="output folder (default build/fmus)")
+    p = command("check", _check, "check one FMU on its own")
+    p.add_argument("fmu", type=Path, help="an FMI 2.0 Co-Simulation FMU file")
+    p = command("run", _run, "run a scenario")
+    p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or the name "
+                                    "of a shipped scenario (flexrobot scenarios lists them)")
+    p.add_argument("--out", type=Path, help="results folder (default results/<name>[--<overrides>][--<engine>])")
+    p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
+                   help="fmpy: the FMUs (default); direct: the same units in-process")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
+    overrides(p)
+    p.add_argument("--explain", action="store_true", help="print the evaluation order and each connection's delay, and stop")
+    p.add_argument("--no-checks", action="store_true", help="do not evaluate the scenario's [[checks]]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    command("scenarios", _scenarios, "list the shipped scenarios")
+    p = command("export", _export, "write a scenario as an SSP 1.0 package for other tools")
+    p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or a shipped scenario's name")
+    p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the SSP package to write")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
+    overrides(p, "override a parameter or key before exporting, e.g. experiment.stop_time=5")
+    return parser
+
+
+def _report(exc: BaseException, debug: bool) -> int:
+    """The error lines and exit status of an exception that ended a command."""
+    if isinstance(exc, UserError):
+        problems = getattr(exc, "problems", None)
+        source = getattr(exc, "source", None)
+        lines = [f"{source}: {p}" for p in problems] if problems and source else [str(exc)]
+        for line in lines:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    kind = "error" if isinstance(exc, FlexrobotError) else f"internal error ({type(exc).__name__})"
+    print(f"{kind}: {exc}" + ("" if debug else " (--debug shows the traceback)"), file=sys.stderr)
+    return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    debug = getattr(args, "debug", False)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - every failure becomes a line and an exit status
+        if debug and not isinstance(exc, UserError):
+            raise
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        return _report(exc, debug)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,51 @@
+"""The two component kinds of the master: any FMI 2.0 Co-Simulation FMU (:class:`FMUComponent`,
+on fmpy) and a built-in unit in this process (:class:`UnitComponent`, the direct engine).
+
+``make_components(scenario, engine)`` builds a scenario's components. Importing this package
+imports neither fmpy nor the compiled physics; each kind is loaded on first use.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...contract import ScenarioError
+
+ENGINES = ("fmpy", "direct")
+
+
+def __getattr__(name):
+    if name in ("FMUComponent", "load_description", "variable_infos"):
+        from . import fmu
+
+        return getattr(fmu, name)
+    if name == "UnitComponent":
+        from .inprocess import UnitComponent
+
+        return UnitComponent
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def make_components(scenario, engine: str = "fmpy", fmu_dir: Path | str | None = None) -> dict:
+    """name -> component of every instance of the scenario, on the given engine: ``"fmpy"`` (the
+    FMUs; the built-in ones are built first where missing or stale) or ``"direct"`` (the built-in
+    units in this process)."""
+    if engine not in ENGINES:
+        raise ScenarioError(scenario.source, [f"engine: unknown engine {engine!r} (one of {', '.join(ENGINES)})"])
+    if engine == "direct":
+        from .inprocess import UnitComponent
+
+        foreign = [f"components.{n}: the direct engine runs only the built-in units, not {s.fmu}; "
+                   f"use engine fmpy" for n, s in scenario.components.items() if not s.builtin]
+        if foreign:
+            raise ScenarioError(scenario.source, foreign)
+        return {name: UnitComponent(name, spec.fmu) for name, spec in scenario.components.items()}
+    from .fmu import FMUComponent
+
+    built = {}
+    if any(s.builtin for s in scenario.components.values()):
+        from ..build import DEFAULT_OUT, ensure_fmus
+
+        built = ensure_fmus(fmu_dir or DEFAULT_OUT)
+    return {name: FMUComponent(name, built[spec.fmu] if spec.builtin else spec.fmu)
+            for name, spec in scenario.components.items()}

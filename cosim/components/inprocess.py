@@ -1,0 +1,89 @@
+"""A built-in unit as a master component, in this process (the direct engine).
+
+It is the reference the FMU engine is checked against: both follow the contract of
+:mod:`flexrobot.contract.unit`, so the two give the same numbers. The master's input buffer is
+the unit's own input array where the connected inputs are all of them in order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...contract import ComponentError, UnitError, catalogue, unit_class
+
+
+class UnitComponent:
+    """A built-in unit (by FMU model identifier) as a master component."""
+
+    def __init__(self, name: str, model_identifier: str):
+        self.name = name
+        self.model_identifier = model_identifier
+        self.unit_class = unit_class(model_identifier)
+        self.variables = catalogue(model_identifier)
+        self.is_sampler = any(v.depends_on_inputs for v in self.variables.values())
+        self.unit = None
+        self._t0 = 0.0
+        self._initializing = False
+
+    def setup(self, start_values: dict, t0: float, t_end: float) -> None:
+        try:
+            self.unit = self.unit_class(**start_values)
+        except UnitError as exc:
+            raise ComponentError(self.name, t0, str(exc)) from exc
+        self._t0 = t0
+        self.unit.time = t0
+        self._initializing = True
+
+    def bind(self, inputs, outputs, out):
+        unit = self.unit
+        self._out = out
+        self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
+        if tuple(inputs) == unit.INPUTS:
+            self._inputs = None  # the master writes straight into the unit's inputs
+            return unit.u
+        self._inputs = np.array([unit.INPUTS.index(n) for n in inputs], dtype=np.intp)
+        self._inbuf = np.zeros(len(inputs))
+        return self._inbuf
+
+    def push_inputs(self) -> None:
+        unit = self.unit
+        if self._inputs is not None:
+            unit.u[self._inputs] = self._inbuf
+        unit.stale = True
+
+    def pull_outputs(self) -> None:
+        if self._initializing:  # as the FMU does in initialization mode
+            self.unit.outputs_in_initialization()
+        self.unit.y.take(self._outputs, out=self._out)
+
+    def exit_initialization(self) -> None:
+        self._initializing = False
+        try:
+            self.unit.initialize(self._t0)
+        except UnitError as exc:
+            raise ComponentError(self.name, self._t0, str(exc)) from exc
+
+    def do_step(self, t: float, h: float) -> None:
+        try:
+            self.unit.do_step(t, h)
+        except UnitError as exc:
+            raise ComponentError(self.name, t, str(exc)) from exc
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            raise ComponentError(self.name, t, f"{type(exc).__name__}: {exc}") from exc
+
+    def get(self, names) -> list:
+        if self._initializing:
+            self.unit.outputs_in_initialization()
+        unit = self.unit
+        return [unit.fmi_value(n) for n in names]
+
+    def set(self, names, values) -> None:
+        unit = self.unit
+        try:
+            for n, v in zip(names, values):
+                unit[n] = v
+        except UnitError as exc:
+            raise ComponentError(self.name, unit.time, str(exc)) from exc
+
+    def terminate(self) -> None:
+        pass

@@ -1,0 +1,275 @@
+"""The fixed-step master algorithm, common to every engine (libcosim's algorithm contract).
+
+Phases, in order: ``setup`` (instantiate, start values, enter initialization), ``initialize``
+(see below), ``step`` (t_k = t_0 + k h, k an integer) and ``terminate``. The algorithm only
+sequences these phases and exchanges values between components; recording, events and progress
+are observers (:mod:`.observers`).
+
+Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration) has a
+slot in one float64 array, the *bus*; each component writes its connected outputs into its part
+of the bus (``pull_outputs``) and has its connected inputs gathered from it (``push_inputs``).
+String connections are copied one by one. Gauss-Seidel steps the components in the order of
+:mod:`.coupling`, each on the outputs current just before its step; Jacobi gathers every input
+first, then steps every component, then reads every output. After every step the bus is checked
+for non-finite values; the first component in the order with one is the one that failed.
+
+Initialization. ``"sequential"`` (default): components leave initialization mode one by one in
+initialization order, each with its inputs set from the outputs of those already initialized, so
+the values at t0 are consistent. ``"simultaneous"``: what libcosim's and ecos' fixed-step masters
+do: while every component is in initialization mode, outputs are read and copied to the
+connected inputs, as many rounds as there are components; then all leave initialization on those
+inputs, and their outputs after it reach the inputs only before the first step. Components whose
+outputs are valid in initialization mode (ours are) reach the same values at t0 either way.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ...contract import ComponentError, CosimError
+from .coupling import ALGORITHMS, Connection, initialization_order, plan_order
+from .observers import Events, Observer, Progress, Recorder, Recording
+
+INITIALIZATIONS = ("sequential", "simultaneous")
+NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
+
+
+class Component(Protocol):
+    """What the algorithm needs of a component (an in-process unit or an FMU)."""
+
+    name: str
+    variables: dict  #: name -> VarInfo
+    is_sampler: bool  #: some output depends on an input within a step
+
+    def setup(self, start_values: dict, t0: float, t_end: float) -> None: ...
+    def bind(self, inputs: list, outputs: list, out: np.ndarray) -> np.ndarray:
+        """Fix the connected (numeric) inputs and outputs; ``pull_outputs`` writes the outputs
+        into ``out``; returns the array the master fills before each ``push_inputs``."""
+    def push_inputs(self) -> None: ...
+    def pull_outputs(self) -> None: ...
+    def exit_initialization(self) -> None: ...
+    def do_step(self, t: float, h: float) -> None: ...
+    def get(self, names: list) -> list: ...
+    def set(self, names: list, values: list) -> None: ...
+    def terminate(self) -> None: ...
+
+
+@dataclass
+class RunResult:
+    completed: bool = False
+    stop_reason: str = ""
+    failed_component: str | None = None
+    t_end: float = 0.0
+    steps: int = 0
+    wall_time_s: float = 0.0
+    recording: Recording | None = None  #: what the master's own Recorder kept (``record=``)
+
+    @property
+    def columns(self) -> list[str]:
+        return self.recording.columns if self.recording else []
+
+    @property
+    def times(self) -> list[float]:
+        return self.recording.times if self.recording else []
+
+    @property
+    def rows(self) -> list[list[float]]:
+        return self.recording.rows if self.recording else []
+
+    def array(self) -> np.ndarray:
+        return self.recording.array() if self.recording else np.zeros((0, 0))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.recording.column(name)
+
+
+@dataclass
+class _Port:
+    """One component's place in the exchange."""
+
+    name: str
+    comp: object
+    gather: np.ndarray | None  #: bus positions of its connected inputs, in bind order
+    inbuf: np.ndarray | None  #: what bind returned: filled from the bus before push_inputs
+    out: slice  #: its outputs' part of the bus
+    outputs: list  #: the names of those outputs
+    sources: list  #: (input position, bus position, source component) for partial gathers
+    strings: list  #: its String input connections, copied one by one
+
+
+class Master:
+    """Fixed-step co-simulation of ``components`` (name -> Component) over ``connections``.
+
+    ``order``: the Gauss-Seidel order (default: :func:`.coupling.plan_order`). ``observers``:
+    :class:`.observers.Observer` instances. Shorthands for the usual observers: ``record`` (names
+    "<component>.<variable>", every ``record_every`` steps; the result's ``recording``),
+    ``events`` ((step index, component, variable, value)) and ``progress`` (a callback).
+    """
+
+    def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",
+                 order=None, initialization="sequential", observers=(), record=(), record_every=1,
+                 events=(), progress=None):
+        if algorithm not in ALGORITHMS:
+            raise CosimError(f"unknown algorithm {algorithm!r} ({' or '.join(ALGORITHMS)})")
+        if initialization not in INITIALIZATIONS:
+            raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
+        self.components, self.connections = components, list(connections)
+        self.algorithm, self.initialization = algorithm, initialization
+        self.plan = plan_order(components, self.connections, order)
+        self.order = self.plan.order
+        self.init_order = initialization_order(components, self.connections, self.order)
+        self.observers: list[Observer] = list(observers)
+        self.recorder = Recorder(record, record_every) if record else None
+        extra = [self.recorder] if self.recorder else []
+        extra += [Events(events)] if events else []
+        extra += [Progress(progress)] if progress is not None else []
+        self.observers += extra
+        self.n_steps = 0
+
+    # ---- values, for observers -----------------------------------------------------------------
+    def get(self, component: str, names: list) -> list:
+        return self.components[component].get(names)
+
+    def set(self, component: str, names: list, values: list) -> None:
+        self.components[component].set(names, values)
+
+    # ---- wiring ----------------------------------------------------------------------------------
+    def _wire(self) -> None:
+        """Bind every component to its part of the bus (after setup: components know their
+        variables' types and may allocate buffers)."""
+        comps = self.components
+        numeric = [c for c in self.connections if comps[c.src].variables[c.output].type in NUMERIC]
+        self._strings = [c for c in self.connections if c not in numeric]
+        outputs = {n: [] for n in comps}
+        for c in numeric:
+            if c.output not in outputs[c.src]:
+                outputs[c.src].append(c.output)
+        offsets, total = {}, 0
+        for n in comps:
+            offsets[n] = total
+            total += len(outputs[n])
+        self.bus = np.zeros(total)
+        self._slot = {(n, o): offsets[n] + i for n in comps for i, o in enumerate(outputs[n])}
+        self._ports = {}
+        for n, comp in comps.items():
+            ins = [c for c in numeric if c.dst == n]
+            out = slice(offsets[n], offsets[n] + len(outputs[n]))
+            inbuf = comp.bind([c.input for c in ins], outputs[n], self.bus[out])
+            gather = np.array([self._slot[(c.src, c.output)] for c in ins], dtype=np.intp) if ins else None
+            sources = [(i, self._slot[(c.src, c.output)], c.src) for i, c in enumerate(ins)]
+            strings = [c for c in self._strings if c.dst == n]
+            self._ports[n] = _Port(n, comp, gather, inbuf, out, outputs[n], sources, strings)
+        self._sequence = [self._ports[n] for n in self.order]
+
+    def _push(self, port: _Port, done=None) -> None:
+        """Gather a component's inputs from the bus (only those whose source is in ``done``, if
+        given: initialization) and set them."""
+        if port.gather is not None:
+            if done is None:
+                self.bus.take(port.gather, out=port.inbuf)
+            else:
+                for i, slot, src in port.sources:
+                    if src in done:
+                        port.inbuf[i] = self.bus[slot]
+            port.comp.push_inputs()
+        for c in port.strings:
+            if done is None or c.src in done:
+                port.comp.set([c.input], self.components[c.src].get([c.output]))
+
+    def _check(self, t: float, ports=None) -> None:
+        """ComponentError for the first component (in order) with a non-finite output."""
+        bus = self.bus
+        if math.isfinite(bus.sum()):
+            return
+        for port in ports or self._sequence:
+            part = bus[port.out]
+            if not np.all(np.isfinite(part)):
+                i = int(np.flatnonzero(~np.isfinite(part))[0])
+                raise ComponentError(port.name, t, f"output {port.outputs[i]} = {float(part[i])!r} is not finite")
+
+    # ---- phases ----------------------------------------------------------------------------------
+    def _initialize(self, t0: float) -> None:
+        ports = [self._ports[n] for n in self.init_order]
+        if self.initialization == "simultaneous":
+            for port in ports:
+                port.comp.pull_outputs()
+            for _ in range(len(ports)):
+                for port in ports:
+                    self._push(port)
+                for port in ports:
+                    port.comp.pull_outputs()
+            for port in ports:
+                self._push(port)
+                port.comp.exit_initialization()
+            for port in ports:
+                port.comp.pull_outputs()
+        else:
+            done = set()
+            for port in ports:
+                self._push(port, done)
+                port.comp.exit_initialization()
+                port.comp.pull_outputs()
+                done.add(port.name)
+        self._check(t0, ports)
+
+    def step(self, t: float, h: float) -> None:
+        """One macro step from t: every component advanced to t + h, the bus updated."""
+        if self.algorithm == "jacobi":
+            for port in self._sequence:
+                self._push(port)
+            for port in self._sequence:
+                port.comp.do_step(t, h)
+            for port in self._sequence:
+                port.comp.pull_outputs()
+        else:
+            for port in self._sequence:
+                self._push(port)
+                port.comp.do_step(t, h)
+                port.comp.pull_outputs()
+        self._check(t + h)
+
+    def run(self, t0: float, t_end: float, h: float, start_values: dict) -> RunResult:
+        self.n_steps = n_steps = int(round((t_end - t0) / h))
+        result = RunResult(t_end=t0, recording=self.recorder.recording if self.recorder else None)
+        wall = _time.perf_counter()
+        t, phase = t0, "setup"
+        observers = self.observers
+        try:
+            for name in self.init_order:
+                self.components[name].setup(start_values.get(name, {}), t0, t_end)
+            self._wire()
+            phase = "initialization"
+            self._initialize(t0)
+            for obs in observers:
+                obs.initialized(self, t0)
+            phase = "step"
+            step = self.step
+            for k in range(n_steps):
+                t = t0 + k * h
+                step(t, h)
+                result.steps = k + 1
+                result.t_end = t0 + (k + 1) * h
+                for obs in observers:
+                    obs.step_complete(self, k, result.t_end)
+            result.completed = True
+            result.stop_reason = "reached stop time"
+        except ComponentError as exc:
+            result.stop_reason = str(exc)
+            result.failed_component = exc.component
+        except CosimError as exc:
+            result.stop_reason = f"{phase}: {exc}"
+        finally:
+            for comp in self.components.values():
+                try:
+                    comp.terminate()
+                except Exception:  # noqa: BLE001 - a failed component must not hide the result
+                    pass
+            result.wall_time_s = _time.perf_counter() - wall
+            for obs in observers:
+                obs.finished(self, result)
+        return result

@@ -1,0 +1,108 @@
+"""Observers of a run: whatever watches or acts on the master without being part of the algorithm
+(libcosim's observers and manipulators). The master calls, in order,
+
+* ``initialized(master, t0)`` once, when every component has left initialization mode;
+* ``step_complete(master, k, t)`` after each step k = 0, 1, ... (t = t_0 + (k + 1) h);
+* ``finished(master, result)`` once, whether the run completed or stopped.
+
+An observer reads values with ``master.get(component, names)`` and sets them with
+``master.set(component, names, values)``; every hook is optional.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Observer:
+    """Base with no-op hooks."""
+
+    def initialized(self, master, t0: float) -> None:
+        pass
+
+    def step_complete(self, master, k: int, t: float) -> None:
+        pass
+
+    def finished(self, master, result) -> None:
+        pass
+
+
+@dataclass
+class Recording:
+    """What a Recorder kept: ``times`` and one row of ``columns`` per recorded time."""
+
+    columns: list[str]
+    times: list[float] = field(default_factory=list)
+    rows: list[list[float]] = field(default_factory=list)
+
+    def array(self) -> np.ndarray:
+        return np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.array()[:, self.columns.index(name)]
+
+
+class Recorder(Observer):
+    """Records "<component>.<variable>" values at t_0 and after every ``every``-th step."""
+
+    def __init__(self, variables, every: int = 1):
+        self.recording = Recording(list(variables))
+        self.every = max(1, int(every))
+        groups: dict[str, list] = {}
+        for position, ref in enumerate(self.recording.columns):
+            comp, var = ref.split(".", 1)
+            groups.setdefault(comp, ([], []))
+            groups[comp][0].append(var)
+            groups[comp][1].append(position)
+        self._groups = list(groups.items())
+
+    def _row(self, master, t):
+        row = [0.0] * len(self.recording.columns)
+        for comp, (names, positions) in self._groups:
+            for p, v in zip(positions, master.get(comp, names)):
+                row[p] = v
+        self.recording.times.append(t)
+        self.recording.rows.append(row)
+
+    def initialized(self, master, t0):
+        self._row(master, t0)
+
+    def step_complete(self, master, k, t):
+        if (k + 1) % self.every == 0:
+            self._row(master, t)
+
+
+class Events(Observer):
+    """Sets inputs (or tunable parameters) at given steps: (step index, component, variable,
+    value) is applied just before that step starts."""
+
+    def __init__(self, events):
+        self.events = sorted(events, key=lambda e: e[0])
+        self._next = 0
+
+    def _apply(self, master, k):
+        events = self.events
+        while self._next < len(events) and events[self._next][0] <= k:
+            _, comp, var, value = events[self._next]
+            master.set(comp, [var], [value])
+            self._next += 1
+
+    def initialized(self, master, t0):
+        self._next = 0
+        self._apply(master, 0)
+
+    def step_complete(self, master, k, t):
+        if self._next < len(self.events):
+            self._apply(master, k + 1)
+
+
+class Progress(Observer):
+    """Calls ``callback(steps done, steps in all)`` after every step."""
+
+    def __init__(self, callback):
+        self.callback = callback
+
+    def step_complete(self, master, k, t):
+        self.callback(k + 1, master.n_steps)

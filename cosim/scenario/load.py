@@ -1,0 +1,139 @@
+"""Reading a scenario: the file (or a shipped scenario by name, or an SSP package), the
+overrides, then the schema and the validators; one ScenarioError with every problem."""
+
+from __future__ import annotations
+
+import copy
+import sys
+from importlib import resources
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from ...contract import ScenarioError
+from . import validate
+from .schema import SCHEMA, schema_problems
+from .spec import Scenario
+
+#: where the shipped scenarios are installed (the repository's scenarios/ folder)
+SHIPPED_PACKAGE = "flexrobot.scenarios"
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """name -> file of every scenario shipped with flexrobot."""
+    root = resources.files(SHIPPED_PACKAGE)
+    return {p.name[:-5]: Path(str(p)) for p in sorted(root.iterdir(), key=lambda p: p.name)
+            if p.name.endswith(".toml")}
+
+
+def scenario_path(source) -> Path:
+    """The file a scenario source names: a path, or a shipped scenario's name."""
+    path = Path(source)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    shipped = shipped_scenarios()
+    if str(source) in shipped:
+        return shipped[str(source)]
+    raise ScenarioError(str(source), [f"no such file, and no shipped scenario of that name"
+                                      f"{validate.close(str(source), shipped)} (flexrobot scenarios lists them)"])
+
+
+def read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except IsADirectoryError as exc:
+        raise ScenarioError(str(path), ["is a folder, not a scenario file"]) from exc
+    except OSError as exc:
+        raise ScenarioError(str(path), [f"cannot read the file ({exc.strerror})"]) from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), [f"not valid TOML: {exc}"]) from exc
+
+
+def apply_overrides(data: dict, overrides: dict | None) -> tuple[dict, dict, list]:
+    """A copy of the scenario data with overrides applied, by dotted key, the label of each key
+    an override set (for messages), and the problems with the keys themselves.
+
+    ``{"slow.Qs_ddelta": 1.0}`` sets a component parameter, ``{"experiment.stop_time": 5.0}`` or
+    ``{"name": "x"}`` a scenario key.
+    """
+    out = copy.deepcopy(data)
+    labels, problems = {}, []
+    comps = out.get("components", {}) if isinstance(out.get("components"), dict) else {}
+    for key, value in (overrides or {}).items():
+        head, _, rest = key.partition(".")
+        if head in comps and rest:
+            comps[head].setdefault("parameters", {})[rest] = value
+            labels[f"components.{head}.parameters.{rest}"] = f"{key} (override)"
+        elif head in SCHEMA["properties"] and head != "components":
+            if rest:
+                section = out.setdefault(head, {})
+                if not isinstance(section, dict):
+                    problems.append(f"{key} (override): {head} is not a table")
+                    continue
+                section[rest] = value
+            else:
+                out[key] = value
+            labels[key] = f"{key} (override)"
+        else:
+            known = list(comps) + [k for k in SCHEMA["properties"] if k != "components"]
+            problems.append(f"{key} (override): {head!r} is neither a component nor a section of "
+                            f"the scenario{validate.close(head, known)}")
+    return out, labels, problems
+
+
+def _read(source) -> tuple[dict, str, Path]:
+    """(raw data, origin for messages, folder relative paths start from)."""
+    if isinstance(source, dict):
+        return source, "<scenario>", Path.cwd()
+    path = scenario_path(source)
+    if path.suffix.lower() == ".ssp":
+        from .ssp import import_ssp
+
+        raw = import_ssp(path)
+    else:
+        raw = read_toml(path)
+    return raw, str(path), path.resolve().parent
+
+
+def load_scenario(source, overrides: dict | None = None) -> Scenario:
+    """Read, override and validate a scenario. ``source`` is a path (a TOML file, or an SSP 1.0
+    package ``.ssp``), the name of a shipped scenario (``"paper-ilrci"``), or an already-parsed
+    dict (with relative FMU paths taken from the current directory). Raises ScenarioError
+    listing every problem, each naming the file, the key and the reason."""
+    raw, origin, base = _read(source)
+    data, labels, problems = apply_overrides(raw, overrides)
+    problems += [_label(p, labels) for p in schema_problems(data)]
+    if problems:
+        raise ScenarioError(origin, problems)
+    ctx = validate.Context(data, base, labels)
+    ex = validate.experiment(data["experiment"], ctx)
+    specs = validate.components(data["components"], ctx)
+    validate.parameters(specs, ctx)
+    if ex["order"] is not None:
+        validate.order(ex["order"], ctx)
+    validate.iterations(ex["iterations"], ctx)
+    connections = validate.connections(data.get("connections", []), ctx)
+    n_steps = (ex["t1"] - ex["t0"]) / ex["h"]
+    record, every = validate.output(data.get("output", {}), ex["h"], n_steps, ctx)
+    events = validate.events(data.get("events", []), ex["t0"], ex["t1"], ex["h"], ctx)
+    checks = validate.checks(data.get("checks", []), record, ex["t0"], ctx)
+    if ctx.problems:
+        raise ScenarioError(origin, ctx.problems)
+    return Scenario(
+        name=data["name"], description=data.get("description", ""), start_time=ex["t0"],
+        stop_time=ex["t1"], step_size=ex["h"], algorithm=ex["algorithm"], components=specs,
+        connections=connections, record=record, record_every=every, events=events, checks=checks,
+        source=origin, initialization=ex["initialization"], order=ex["order"],
+        iterations=ex["iterations"], tolerance=ex["tolerance"],
+        animation=bool(data.get("output", {}).get("animation", False)), data=data,
+        variables=ctx.variables)
+
+
+def _label(problem: str, labels: dict) -> str:
+    """A schema problem with its key labelled as an override where one set it."""
+    key, sep, rest = problem.partition(": ")
+    return f"{labels[key]}: {rest}" if sep and key in labels else problem

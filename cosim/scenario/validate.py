@@ -1,0 +1,345 @@
+"""The meaning of a scenario, one small validator per section.
+
+Each validator reads its section of the (schema-checked) data and appends every problem it finds
+to the :class:`Context`, each naming the key and the reason; :func:`flexrobot.cosim.scenario.
+load_scenario` runs them all and raises one ScenarioError. Variables come from a catalogue (the
+built-in units' declarations, or an FMU's model description), so validating a scenario of
+built-in units imports neither fmpy nor the compiled physics.
+"""
+
+from __future__ import annotations
+
+import difflib
+import fnmatch
+import math
+from pathlib import Path
+
+from ...contract import BUILTINS, FMUError, ParameterError, catalogue, check_parameters
+from ..master.coupling import Connection
+from .spec import Check, ComponentSpec
+
+#: the largest run the master accepts: number of steps, and recorded values (rows x columns)
+MAX_STEPS = 10**9
+MAX_RECORDED = 2 * 10**8
+_PATTERN = "*?["
+
+
+def close(name, candidates) -> str:
+    """' (did you mean ...?)' for the closest candidates, or ''."""
+    found = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
+    return f" (did you mean {', '.join(map(repr, found))}?)" if found else ""
+
+
+class Context:
+    """What the validators share: the problems so far and what the components declare."""
+
+    def __init__(self, data: dict, base: Path, labels: dict):
+        self.data, self.base, self.labels = data, base, labels
+        self.problems: list[str] = []
+        self.variables: dict[str, dict] = {}  #: instance -> name -> VarInfo
+        self.can_get_state: dict[str, bool] = {}
+        self.fed: dict[tuple, str] = {}  #: (instance, input) -> "source.output"
+
+    def add(self, where: str, text: str) -> None:
+        self.problems.append(f"{self.labels.get(where, where)}: {text}")
+
+    def resolve(self, ref: str, where: str):
+        """(instance, variable pattern) of '<instance>.<variable>', or None (problem added)."""
+        inst, dot, var = ref.partition(".")
+        names = self.data["components"]
+        if inst not in names:
+            self.add(where, f"unknown component {inst!r}{close(inst, names)} (components: {', '.join(names)})")
+            return None
+        if inst not in self.variables:
+            return None  # its FMU was reported already
+        if not dot or not var:
+            self.add(where, f"{ref!r} must be '<component>.<variable>'")
+            return None
+        return inst, var
+
+
+# ---- experiment -----------------------------------------------------------------------------------
+
+def experiment(ex: dict, ctx: Context) -> dict:
+    t0, t1, h = float(ex.get("start_time", 0.0)), float(ex["stop_time"]), float(ex["step_size"])
+    out = dict(t0=t0, t1=t1, h=h, algorithm=ex.get("algorithm", "gauss-seidel"),
+               initialization=ex.get("initialization", "sequential"), order=ex.get("order"),
+               iterations=int(ex.get("iterations", 1)), tolerance=float(ex.get("tolerance", 1e-8)))
+    if not all(math.isfinite(x) for x in (t0, t1, h)):
+        return out  # reported by the schema pass
+    n = (t1 - t0) / h
+    if t1 <= t0:
+        ctx.add("experiment.stop_time", f"{t1:g} must be after start_time {t0:g}")
+    elif n > MAX_STEPS:
+        ctx.add("experiment.stop_time", f"[{t0:g}, {t1:g}] s at step_size {h:g} s is {n:.3g} steps; "
+                                        f"the master runs at most {MAX_STEPS:.0e}")
+    elif abs(n - round(n)) > 1e-9 * max(1.0, n):
+        ctx.add("experiment.step_size", f"{h} does not divide the interval [{t0}, {t1}] ({n:.6g} steps)")
+    if "tolerance" in ex and out["iterations"] == 1:
+        ctx.add("experiment.tolerance", "is used only with iterations > 1")
+    return out
+
+
+def order(names, ctx: Context) -> None:
+    comps = ctx.data["components"]
+    unknown = [n for n in names if n not in comps]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    missing = [n for n in comps if n not in names]
+    for n in unknown:
+        ctx.add("experiment.order", f"unknown component {n!r}{close(n, comps)}")
+    if repeated:
+        ctx.add("experiment.order", f"{', '.join(repeated)} named more than once")
+    if missing:
+        ctx.add("experiment.order", f"misses {', '.join(missing)}: the order names every component once")
+
+
+def iterations(n: int, ctx: Context) -> None:
+    if n > 1:
+        for inst, ok in ctx.can_get_state.items():
+            if not ok:
+                ctx.add("experiment.iterations", f"{inst} cannot get and set its FMU state "
+                                                 f"(canGetAndSetFMUstate is false), which repeating a step needs")
+
+
+# ---- components and parameters --------------------------------------------------------------------
+
+def components(specs: dict, ctx: Context) -> dict[str, ComponentSpec]:
+    out = {}
+    for name, spec in specs.items():
+        fmu, params = spec["fmu"], dict(spec.get("parameters", {}))
+        if fmu in BUILTINS:
+            out[name] = ComponentSpec(name, fmu, True, params)
+            ctx.variables[name], ctx.can_get_state[name] = catalogue(fmu), True
+            continue
+        where = f"components.{name}.fmu"
+        if not fmu.lower().endswith(".fmu"):
+            ctx.add(where, f"{fmu!r} is neither a built-in FMU ({', '.join(BUILTINS)}) nor a path "
+                           f"to a .fmu file{close(fmu, BUILTINS)}")
+            continue
+        from ..components.fmu import load_description, variable_infos  # fmpy: FMU files only
+
+        path = Path(fmu) if Path(fmu).is_absolute() else ctx.base / fmu
+        try:
+            md = load_description(path)
+        except FMUError as exc:
+            ctx.add(where, str(exc))
+            continue
+        ctx.variables[name] = variable_infos(md)
+        ctx.can_get_state[name] = bool(md.coSimulation.canGetAndSetFMUstate)
+        out[name] = ComponentSpec(name, str(path), False, params)
+    return out
+
+
+def value_problem(v, value) -> str | None:
+    """Why ``value`` cannot be the start value of variable ``v`` (a VarInfo), or None."""
+    t = v.type
+    if t == "Real":
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        accepted = "a finite number"
+    elif t == "Integer":
+        ok, accepted = isinstance(value, int) and not isinstance(value, bool), "a whole number"
+    elif t == "Boolean":
+        ok, accepted = isinstance(value, bool), "true or false"
+    elif t == "Enumeration":
+        names = [n for n, _ in v.items]
+        values = [x for _, x in v.items]
+        ok = (value in names) if isinstance(value, str) else (
+            isinstance(value, int) and not isinstance(value, bool) and value in values)
+        accepted = "one of " + ", ".join(f"{n} ({x})" for n, x in v.items)
+    else:
+        ok, accepted = isinstance(value, str), "a string"
+    if not ok:
+        return f"{value!r} is not a valid {t} value ({accepted})"
+    if t in ("Real", "Integer"):
+        if v.min is not None and value < v.min:
+            return f"{value!r} is below the minimum {v.min:g} declared for {v.name}"
+        if v.max is not None and value > v.max:
+            return f"{value!r} is above the maximum {v.max:g} declared for {v.name}"
+    return None
+
+
+def parameters(specs: dict[str, ComponentSpec], ctx: Context) -> None:
+    for cname, spec in specs.items():
+        vars_ = ctx.variables[cname]
+        clean = True
+        for pname, value in spec.parameters.items():
+            where = f"components.{cname}.parameters.{pname}"
+            v = vars_.get(pname)
+            if v is None:
+                what = spec.fmu if spec.builtin else "the FMU"
+                ctx.add(where, f"{what} has no variable {pname!r}{close(pname, vars_)}")
+            elif v.causality not in ("parameter", "input"):
+                ctx.add(where, f"{pname!r} is an {v.causality}, not a parameter")
+            elif (problem := value_problem(v, value)) is not None:
+                ctx.add(where, problem)
+            else:
+                continue
+            clean = False
+        if spec.builtin and clean:
+            _unit_check(spec, vars_, ctx)
+
+
+def _unit_check(spec: ComponentSpec, vars_: dict, ctx: Context) -> None:
+    """The unit's own check of its parameter values (e.g. a mass must be positive)."""
+    declared = {n: v.start for n, v in vars_.items() if v.causality == "parameter"}
+    items = {n: dict((x, name) for name, x in v.items) for n, v in vars_.items() if v.items}
+    given = {n: items[n].get(x, x) if n in items else x for n, x in spec.parameters.items()}
+    values = {**{n: items[n].get(x, x) if n in items else x for n, x in declared.items()}, **given}
+    try:
+        check_parameters(spec.fmu, values)
+    except ParameterError as exc:
+        name = exc.parameter if exc.parameter in vars_ else None
+        where = f"components.{spec.name}.parameters" + (f".{name}" if name else "")
+        ctx.add(where, f"{spec.fmu} refuses the value: {exc}")
+
+
+# ---- connections ---------------------------------------------------------------------------------
+
+def _outputs(ctx: Context, inst: str) -> dict:
+    return {n: v for n, v in ctx.variables[inst].items() if v.causality == "output"}
+
+
+def _connect(ctx: Context, where: str, src: tuple, dst: tuple, out: str, d_var: str, made: list) -> None:
+    s_inst, d_inst = src[0], dst[0]
+    s_type, d_type = ctx.variables[s_inst][out].type, ctx.variables[d_inst][d_var].type
+    if s_type != d_type and {s_type, d_type} != {"Integer", "Enumeration"}:
+        ctx.add(where, f"{s_inst}.{out} is {s_type}, {d_inst}.{d_var} is {d_type}: a connection joins "
+                       f"variables of the same type")
+        return
+    if (d_inst, d_var) in ctx.fed:
+        ctx.add(where, f"input {d_inst}.{d_var} is fed twice (also by {ctx.fed[(d_inst, d_var)]})")
+        return
+    ctx.fed[(d_inst, d_var)] = f"{s_inst}.{out}"
+    made.append(Connection(s_inst, out, d_inst, d_var))
+
+
+def _target(ctx: Context, where: str, d_inst: str, d_var: str) -> bool:
+    """Whether d_inst.d_var is an input (a problem added if not)."""
+    inputs = ctx.variables[d_inst]
+    v = inputs.get(d_var)
+    if v is None:
+        names = [n for n, x in inputs.items() if x.causality == "input"]
+        ctx.add(where, f"{d_inst} has no input {d_var!r}{close(d_var, names)}")
+        return False
+    if v.causality != "input":
+        ctx.add(where, f"{d_inst}.{d_var} is an {v.causality}, not an input"
+                       + (" (an output cannot be connected to an output)" if v.causality == "output" else ""))
+        return False
+    return True
+
+
+def connections(items: list, ctx: Context) -> list[Connection]:
+    made: list[Connection] = []
+    for i, conn in enumerate(items):
+        where = f"connections[{i}]"
+        src = ctx.resolve(conn["from"], f"{where}.from")
+        targets = conn["to"] if isinstance(conn["to"], list) else [conn["to"]]
+        dsts = [ctx.resolve(t if "." in t else t + ".*", f"{where}.to") for t in targets]
+        if src is None or any(d is None for d in dsts):
+            continue
+        s_inst, s_pat = src
+        outs = [n for n in _outputs(ctx, s_inst) if fnmatch.fnmatchcase(n, s_pat)]
+        if not outs:
+            v = ctx.variables[s_inst].get(s_pat)
+            if v is not None:
+                ctx.add(f"{where}.from", f"{conn['from']!r} is an {v.causality}, not an output")
+            else:
+                ctx.add(f"{where}.from", f"{s_inst} has no output {s_pat!r}{close(s_pat, _outputs(ctx, s_inst))}")
+            continue
+        pattern = any(c in s_pat for c in _PATTERN)
+        for d_inst, d_pat in dsts:
+            before = len(made)
+            if pattern or any(c in d_pat for c in _PATTERN):
+                inputs = ctx.variables[d_inst]
+                for out in outs:
+                    v = inputs.get(out)
+                    if v is not None and v.causality == "input" and fnmatch.fnmatchcase(out, d_pat):
+                        _connect(ctx, f"{where}.to", src, (d_inst,), out, out, made)
+                if len(made) == before and pattern:
+                    ctx.add(where, f"no output of {s_inst} matching {s_pat!r} has a same-named input in {d_inst}")
+            elif _target(ctx, f"{where}.to", d_inst, d_pat):
+                for out in outs:
+                    _connect(ctx, f"{where}.to", src, (d_inst,), out, d_pat, made)
+    return made
+
+
+# ---- output, events, checks --------------------------------------------------------------------------
+
+def output(spec: dict, h: float, n_steps: float, ctx: Context) -> tuple[list, int]:
+    interval = float(spec.get("interval", h))
+    every = interval / h
+    if not math.isfinite(every) or abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
+        ctx.add("output.interval", f"{interval} is not a multiple of experiment.step_size {h}")
+        every = 1
+    record = []
+    for i, ref in enumerate(spec.get("variables", [])):
+        r = ctx.resolve(ref, f"output.variables[{i}]")
+        if r is None:
+            continue
+        inst, var = r
+        vars_ = ctx.variables[inst]
+        matched = [n for n in vars_ if fnmatch.fnmatchcase(n, var)
+                   and vars_[n].causality in ("output", "input", "parameter", "local")]
+        if not matched:
+            ctx.add(f"output.variables[{i}]", f"{inst} has no variable {var!r}{close(var, vars_)}")
+        record += [f"{inst}.{m}" for m in matched if f"{inst}.{m}" not in record]
+    if "variables" not in spec:
+        record = [f"{inst}.{n}" for inst in ctx.variables for n in _outputs(ctx, inst)]
+    rows = n_steps / round(every) + 1 if math.isfinite(n_steps) else math.inf
+    if rows * max(1, len(record)) > MAX_RECORDED:
+        ctx.add("output.interval", f"{rows:.3g} rows of {len(record)} variables is {rows * len(record):.3g} "
+                                   f"values; at most {MAX_RECORDED:.0e} are kept (record less often or fewer variables)")
+    return record, int(round(every))
+
+
+def events(items: list, t0: float, t1: float, h: float, ctx: Context) -> list[tuple]:
+    out = []
+    for i, ev in enumerate(items):
+        where = f"events[{i}]"
+        r = ctx.resolve(ev["variable"], f"{where}.variable")
+        if r is None:
+            continue
+        inst, var = r
+        v = ctx.variables[inst].get(var)
+        k = (float(ev["time"]) - t0) / h
+        if v is None:
+            ctx.add(f"{where}.variable", f"{inst} has no variable {var!r}{close(var, ctx.variables[inst])}")
+        elif v.causality != "input" and not (v.causality == "parameter" and v.variability == "tunable"):
+            kind = f"a {v.variability} parameter" if v.causality == "parameter" else f"an {v.causality}"
+            ctx.add(f"{where}.variable", f"{ev['variable']} is {kind}; events set inputs and tunable parameters")
+        elif (inst, var) in ctx.fed:
+            ctx.add(f"{where}.variable", f"{ev['variable']} is connected (from {ctx.fed[(inst, var)]}); "
+                                         f"an event would be overwritten")
+        elif (problem := value_problem(v, ev["value"])) is not None:
+            ctx.add(f"{where}.value", problem)
+        elif not (0 <= k <= (t1 - t0) / h) or abs(k - round(k)) > 1e-9 * max(1.0, k):
+            ctx.add(f"{where}.time", f"{ev['time']} is not a communication point in [{t0}, {t1}]")
+        else:
+            out.append((int(round(k)), inst, var, ev["value"]))
+    return out
+
+
+def checks(items: list, record: list, t0: float, ctx: Context) -> list[Check]:
+    out = []
+    for i, c in enumerate(items):
+        name = c.get("name", f"check {i}")
+        if "diverges_before" in c:
+            out.append(Check(name, diverges_before=float(c["diverges_before"])))
+            continue
+        ref = c["variable"]
+        if ref.startswith("tracking_error_"):
+            if ref not in ("tracking_error_0", "tracking_error_1", "tracking_error_2"):
+                ctx.add(f"checks[{i}].variable", f"{ref!r}: tracking errors are tracking_error_0, _1, _2")
+        else:
+            r = ctx.resolve(ref, f"checks[{i}].variable")
+            if r is not None and ref not in record:
+                inst, var = r
+                if var in ctx.variables[inst]:
+                    record.append(ref)
+                else:
+                    ctx.add(f"checks[{i}].variable", f"{inst} has no variable {var!r}{close(var, ctx.variables[inst])}")
+        window = tuple(c["window"]) if "window" in c else None
+        if window and not (t0 <= window[0] < window[1]):
+            ctx.add(f"checks[{i}].window", f"{list(window)} must be [t_a, t_b] with {t0} <= t_a < t_b")
+        out.append(Check(name, ref, c["stat"], window, c.get("max"), c.get("min")))
+    return out
