@@ -12,6 +12,28 @@ the paper's K_c). A_f, B_f come from the nominal model at the target pose, at re
 fixed; tau uses the nominal joint stiffness. With compensation off, K_c = 0 in the design and in
 eq. 13 (tau_m = tau_n). Q_f = diag(Qf_base, Qf_dbase, Qf_joint I_2, Qf_djoint I_2), R_f = Rf I_2
 (the paper gives none). Memoryless: tau_m at t_k depends only on the inputs at t_k.
+
+Ours, not the paper's, each off by default (docs/reproduction.md):
+
+``design_step`` h_d > 0 (s)
+    K_f from the discrete LQR on the zero-order-hold model of the fast subsystem over h_d, with
+    the compensation of eq. 13 applied as what it is in a sampled controller, a feedback held over
+    the step: with A_f0, B_f0 the fast model of eq. 29 without compensation (K_c = 0; its input
+    is the deviation v of the motor torque from its slow-manifold value) and (Phi_0, Gamma_0) its
+    ZOH model over h_d / sqrt(mu) in fast time, eq. 13 gives
+    v_k = (I + K_c) tau_nf,k - K_c K_mf q_f3,k, so::
+
+        q_f,k+1 = (Phi_0 - Gamma_0 K_c K_mf C_3) q_f,k + Gamma_0 (I + K_c) tau_nf,k
+        tau_nf,k = -K_f q_f,k,  K_f = dlqr(Phi_c, Gamma_c, Q_f, R_f)
+
+    (Q_f, R_f as in eq. 84; the discrete cost sum_k is the continuous one over steps of h_d up to a
+    common factor, which does not change K_f.) design_step = 0 is the continuous eq. 86.
+``input_delay`` d (steps)
+    the host applies tau_m computed at t_k over [t_k + d h, t_k + (d + 1) h) (d = 1 under a Jacobi
+    master, 0 under Gauss-Seidel). With d > 0 the unit predicts the plant state d steps ahead on
+    the nominal plant linearized about rest at ``design_pose`` (:func:`plant_linear_model`), with
+    the motor torques it output over the last d steps and the base torque it reads now, and
+    evaluates eqs. 18-19, 85, 14 and 13 on that prediction. Its past outputs are its state.
 """
 
 from __future__ import annotations
@@ -25,6 +47,7 @@ from numba import njit
 from ..plant import DEFAULT_PARAMS, PlantParams, fast_model, rest_state
 from ..plant.decomposition import _base_manifold
 from ..plant.model import N_Q, P_KB
+from .sampled import Predictor, dlqr, plant_linear_model, zoh
 from .slow import check_weights, lqr
 from .trajectory import PAPER_TARGET
 
@@ -49,13 +72,18 @@ class FastParams:
     enable_compensation: bool = True
     design_pose: tuple = PAPER_TARGET
     nominal: PlantParams = DEFAULT_PARAMS
+    design_step: float = 0.0  #: ours: > 0 discrete LQR for this step (s); 0 continuous (eq. 86)
+    input_delay: int = 0  #: ours: steps from reading the inputs to tau_m acting on the plant
 
     def __post_init__(self):
         K_c = np.asarray(self.K_c, float).reshape(-1)
         if K_c.shape != (2,) or not np.all(np.isfinite(K_c)) or np.any(K_c < 0):
             raise ValueError(f"K_c = {self.K_c!r} must be 2 finite non-negative numbers")
         object.__setattr__(self, "K_c", tuple(K_c))
-        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint"), ("Rf",))
+        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint", "design_step"), ("Rf",))
+        if int(self.input_delay) != self.input_delay or self.input_delay < 0:
+            raise ValueError(f"input_delay = {self.input_delay!r} must be a non-negative integer")
+        object.__setattr__(self, "input_delay", int(self.input_delay))
 
     def replace(self, **changes) -> "FastParams":
         return replace(self, **changes)
@@ -65,12 +93,32 @@ class FastParams:
         return np.array(self.K_c) if self.enable_compensation else np.zeros(2)
 
 
-def fast_gain(params: FastParams) -> np.ndarray:
-    """K_f (2x6) with tau_nf = -K_f q_f (eqs. 84-86)."""
-    A, B = fast_model(rest_state(params.design_pose), params.nominal, params.effective_K_c)
+def _weights(params: FastParams):
     Q = np.diag([params.Qf_base, params.Qf_dbase, params.Qf_joint, params.Qf_joint,
                  params.Qf_djoint, params.Qf_djoint])
-    return lqr(A, B, Q, params.Rf * np.eye(2))
+    return Q, params.Rf * np.eye(2)
+
+
+def fast_gain(params: FastParams) -> np.ndarray:
+    """K_f (2x6) with tau_nf = -K_f q_f: eqs. 84-86 (continuous), or with ``design_step`` > 0 the
+    discrete LQR on the sampled fast subsystem (ours, see the module docstring)."""
+    if params.design_step > 0:
+        Phi, Gamma = sampled_fast_model(params, params.design_step)
+        return dlqr(Phi, Gamma, *_weights(params))
+    A, B = fast_model(rest_state(params.design_pose), params.nominal, params.effective_K_c)
+    return lqr(A, B, *_weights(params))
+
+
+def sampled_fast_model(params: FastParams, h: float):
+    """(Phi_c, Gamma_c) (6x6, 6x2): the fast subsystem of eq. 29 over one step h with tau_nf and
+    the compensation of eq. 13 held over the step (ours; the module docstring)."""
+    P = params.nominal
+    A0, B0 = fast_model(rest_state(params.design_pose), P, np.zeros(2))
+    Phi0, Gamma0 = zoh(A0, B0, h / np.sqrt(P.mu))
+    K_c = params.effective_K_c
+    C3 = np.zeros((2, 6))
+    C3[:, 2:4] = np.eye(2)
+    return Phi0 - Gamma0 @ np.diag(K_c * P.mu * P.K_m) @ C3, Gamma0 @ np.diag(1.0 + K_c)
 
 
 class FastController:
@@ -83,12 +131,36 @@ class FastController:
         self.K_f = fast_gain(p) if p.enable_fast else np.zeros((2, 6))
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
+        d = p.input_delay
+        self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
+        #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
+        self.history = np.zeros((d, 3))
 
     def output(self, x, tau_0: float, tau_ns):
         """tau_m (2,) and tau_nf (2,) from the plant state x (20,) and the slow torques."""
         P = self.params.nominal
         return _fast_output(x, float(tau_0), tau_ns, P.packed, P.gram, self.K_f, self._scale,
                             self.K_c, P.K_m, self.params.enable_fast)
+
+    def start(self, x, tau_0: float, tau_ns):
+        """The outputs at t_0 (no prediction: nothing was applied before); they fill the history
+        (a host with a delay applies them over the first d steps)."""
+        tau_m, tau_nf = self.output(x, tau_0, tau_ns)
+        self.history[:, 0] = tau_0
+        self.history[:, 1:] = tau_m
+        return tau_m, tau_nf
+
+    def sample(self, x, tau_0: float, tau_ns, h: float):
+        """The outputs at t_k for a step h: with input_delay d > 0, on the state predicted for
+        t_k + d h (the base torque read now taken as held over the d steps)."""
+        if self.predictor is None:
+            return self.output(x, tau_0, tau_ns)
+        hist = self.history
+        hist[:, 0] = tau_0
+        tau_m, tau_nf = self.output(self.predictor(x, hist, h), tau_0, tau_ns)
+        hist[:-1] = hist[1:]
+        hist[-1, 1:] = tau_m
+        return tau_m, tau_nf
 
 
 @njit(cache=True)

@@ -20,6 +20,14 @@ Not in the paper, off by default, for robustness studies: ``rc_leakage`` (z_0' =
 ``rc_damping`` (z_k'' + 2 zeta k w z_k' + (k w)^2 z_k = Q_k s), ``anti_windup`` (the RC states
 stop integrating on an axis while its RC sum is saturated and s_r pushes it further), and
 ``boundary_layer`` phi > 0 replacing sgn(s) by sat(s / phi).
+
+Ours, off by default, for a host with a delay (docs/reproduction.md): ``input_delay`` d > 0
+(steps) says that the joint torques computed at t_k act on the plant over [t_k + d h,
+t_k + (d + 1) h) (d = 2 under a Jacobi master: slow -> fast -> plant). The unit then evaluates
+the law at t_k + d h on the slow state predicted that far on its nominal slow model (eq. 22 at
+the target offset, at rest, linearized: R ddq_ojd + [0; K_delta delta] = [tau_oj; 0]) driven by
+its own last d outputs (the base torque, which arrives one step earlier under Jacobi, is taken
+with the same delay). Its past outputs are its state.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import scipy.linalg
 from numba import njit
 
 from ..plant import DEFAULT_PARAMS, PlantParams, rest_state, slow_model
+from .sampled import Predictor, zoh
 from .trajectory import Trajectory
 
 PAPER_GAINS = dict(K_0=(200.0, 40.0, 20.0), K_1=(10.0, 5.0, 1.0), K_2=(10.0, 10.0, 2.0),
@@ -96,8 +105,12 @@ class SlowParams:
     anti_windup: bool = False
     K_c: tuple = (104.0, 88.0)
     nominal: PlantParams = DEFAULT_PARAMS
+    input_delay: int = 0  #: ours: steps from reading the inputs to the joint torques acting
 
     def __post_init__(self):
+        if int(self.input_delay) != self.input_delay or self.input_delay < 0:
+            raise ValueError(f"input_delay = {self.input_delay!r} must be a non-negative integer")
+        object.__setattr__(self, "input_delay", int(self.input_delay))
         for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b"):
             v = _vec3(getattr(self, name), name)
             if np.any(v < 0):
@@ -176,13 +189,24 @@ def virtual_force_gain(params: SlowParams) -> np.ndarray:
     return lqr(A, B, Q, params.Rs * np.eye(3))
 
 
-def _zoh(A, B, h):
-    """Exact discretization over h of dx/dt = A x + B u with u held: (Ad, Bd)."""
-    n, m = B.shape
-    E = np.zeros((n + m, n + m))
-    E[:n, :n], E[:n, n:] = A, B
-    Phi = scipy.linalg.expm(E * h)
-    return Phi[:n, :n], Phi[:n, n:]
+_zoh = zoh
+
+
+def slow_linear_model(params: SlowParams):
+    """(A, B) (14x14, 14x3) of the slow model (eq. 22) linearized about rest at the target offset,
+    nominal model: state [q (3), delta (4), dq (3), ddelta (4)], input tau_oj (ours, for the
+    delay prediction)."""
+    s = slow_model(rest_state(params.trajectory.offset), params.nominal, params.K_c)
+    K = np.zeros((7, 7))
+    K[3:, 3:] = np.diag(s.K_delta)
+    E = np.zeros((7, 3))
+    E[:3] = np.eye(3)
+    A = np.zeros((14, 14))
+    A[:7, 7:] = np.eye(7)
+    A[7:, :7] = -np.linalg.solve(s.R, K)
+    B = np.zeros((14, 3))
+    B[7:] = np.linalg.solve(s.R, E)
+    return A, B
 
 
 @njit(cache=True)
@@ -221,6 +245,10 @@ class SlowController:
         self.w = np.zeros(self._n)  # [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)]
         self._h = None
         self._last = None
+        d = p.input_delay
+        self.predictor = Predictor(*slow_linear_model(p), d) if d else None
+        #: (d, 3) the torques tau_oj of the last d samples, oldest first (what acts over the next d steps)
+        self.history = np.zeros((d, 3))
 
     def _build_linear_states(self):
         """Continuous A and the inputs of s_r (B_s) and F (B_F) of all linear states (block diagonal)."""
@@ -263,6 +291,25 @@ class SlowController:
             qd, dqd, q, dq, delta, ddelta, self.w, self._eh, self.K_s, self._C, self.K_0,
             self.K_1, self.K_2, self.gamma, p.boundary_layer, p.enable_rc, p.anti_windup)
         return tau, {"qd": qd, "qh": qh, "F": F, "u_rc": u_rc}
+
+    def start(self, t, q, dq, delta, ddelta):
+        """output() at t_0; it fills the history (a host with a delay applies it first)."""
+        tau, info = self.output(t, q, dq, delta, ddelta)
+        self.history[:] = tau
+        return tau, info
+
+    def sample(self, t, h, q, dq, delta, ddelta):
+        """output() for the sample at t_k with step h: with input_delay d > 0, at t_k + d h on the
+        slow state predicted that far (see the module docstring)."""
+        if self.predictor is None:
+            return self.output(t, q, dq, delta, ddelta)
+        d = self.params.input_delay
+        xs = self.predictor(np.concatenate((q, delta, dq, ddelta)), self.history, h)
+        tau, info = self.output(t + d * h, xs[0:3], xs[7:10], xs[3:7], xs[10:14])
+        info["qd"] = self.params.trajectory(t)[0]  # the output q_d stays the one at t_k
+        self.history[:-1] = self.history[1:]
+        self.history[-1] = tau
+        return tau, info
 
     def advance(self, h):
         """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""

@@ -75,6 +75,10 @@ def _declare_slow():
     out.append(Variable("rc_leakage", "parameter", "1/s", "leakage of z_0 (not the paper)", 0.0, min=0.0))
     out.append(Variable("rc_damping", "parameter", "", "damping ratio of the resonators (not the paper)", 0.0, min=0.0))
     out.append(Variable("anti_windup", "parameter", "", "stop the RC states while saturated (not the paper)", False, type="Boolean"))
+    out.append(Variable("input_delay", "parameter", "",
+                        "steps from reading the inputs to the joint torques acting on the plant (2 "
+                        "under a Jacobi master); > 0: predict the slow state that far ahead (not the paper)",
+                        0, type="Integer", min=0))
     out.append(Variable("Kc_1", "parameter", "", "compensation K_c,1 of the slow model R (eq. 22)", 104.0, min=0.0))
     out.append(Variable("Kc_2", "parameter", "", "compensation K_c,2 of the slow model R (eq. 22)", 88.0, min=0.0))
     out += plant_parameter_variables(_NOMINAL, "controller's nominal model: ")
@@ -95,7 +99,7 @@ class SlowUnit(Unit):
     """SlowRLC: the ILRC / ILRCI of eqs. 45-48 and 69-79 as a sampled-data unit."""
 
     VARIABLES = _declare_slow()
-    STATE = ("rc_state",)
+    STATE = ("rc_state", "delay_history")
 
     @property
     def rc_state(self) -> np.ndarray:
@@ -105,6 +109,15 @@ class SlowUnit(Unit):
     @rc_state.setter
     def rc_state(self, w) -> None:
         self.controller.w = np.array(w, dtype=float)
+
+    @property
+    def delay_history(self) -> np.ndarray:
+        """The torques tau_oj of the last input_delay samples (oldest first)."""
+        return self.controller.history
+
+    @delay_history.setter
+    def delay_history(self, hist) -> None:
+        self.controller.history = np.array(hist, dtype=float).reshape(-1, 3)
 
     def slow_params(self) -> SlowParams:
         v = self.values
@@ -119,16 +132,20 @@ class SlowUnit(Unit):
                 Qs_delta=v["Qs_delta"], Qs_e=v["Qs_e"], Qs_ddelta=v["Qs_ddelta"], Qs_de=v["Qs_de"],
                 Rs=v["Rs"], rc_leakage=v["rc_leakage"], rc_damping=v["rc_damping"],
                 anti_windup=v["anti_windup"], K_c=(v["Kc_1"], v["Kc_2"]),
-                nominal=plant_params_from(v, _NOMINAL))
+                nominal=plant_params_from(v, _NOMINAL), input_delay=v["input_delay"])
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
 
     def setup(self) -> None:
         self.controller = SlowController(self.slow_params())
 
-    def _compute(self, t):
+    def _compute(self, t, h=None):
         m = np.array(self.checked_inputs(_SLOW_INPUTS))
-        tau, info = self.controller.output(t, m[0:3], m[3:6], m[6:10], m[10:14])
+        ctl = self.controller
+        if h is None:
+            tau, info = ctl.start(t, m[0:3], m[3:6], m[6:10], m[10:14])
+        else:
+            tau, info = ctl.sample(t, h, m[0:3], m[3:6], m[6:10], m[10:14])
         v = self.values
         v["tau_0"], v["tau_ns1"], v["tau_ns2"] = tau.tolist()
         for stem, vec in info.items():
@@ -138,7 +155,7 @@ class SlowUnit(Unit):
         self._compute(self.time)
 
     def step(self, t: float, h: float) -> None:
-        self._compute(t)
+        self._compute(t, h)
         self.controller.advance(h)
 
 
@@ -166,6 +183,13 @@ def _declare_fast():
     out.append(Variable("enable_fast", "parameter", "", "fast LQR torque tau_nf on", True, type="Boolean"))
     out.append(Variable("enable_compensation", "parameter", "", "joint flexibility compensation on (off: K_c = 0)", True, type="Boolean"))
     out += _per_axis("design_q", "rad", "pose the fast model is designed at", PAPER_TARGET)
+    out.append(Variable("design_step", "parameter", "s",
+                        "discrete LQR on the sampled fast subsystem for this step; 0: continuous "
+                        "eq. 86 (not the paper)", 0.0, min=0.0))
+    out.append(Variable("input_delay", "parameter", "",
+                        "steps from reading the inputs to tau_m acting on the plant (1 under a "
+                        "Jacobi master); > 0: predict the plant state that far ahead (not the paper)",
+                        0, type="Integer", min=0))
     out += plant_parameter_variables(_NOMINAL, "controller's nominal model: ")
     return tuple(out)
 
@@ -174,7 +198,16 @@ class FastUnit(Unit):
     """FastLQR: the fast LQR (eqs. 84-86) and the compensation of eq. 13, memoryless."""
 
     VARIABLES = _declare_fast()
-    STATE = ()
+    STATE = ("delay_history",)
+
+    @property
+    def delay_history(self) -> np.ndarray:
+        """The torques [tau_0, tau_m1, tau_m2] the plant gets over the next input_delay steps."""
+        return self.controller.history
+
+    @delay_history.setter
+    def delay_history(self, hist) -> None:
+        self.controller.history = np.array(hist, dtype=float).reshape(-1, 3)
 
     def fast_params(self) -> FastParams:
         v = self.values
@@ -182,16 +215,19 @@ class FastUnit(Unit):
             return FastParams(K_c=(v["Kc_1"], v["Kc_2"]), Qf_base=v["Qf_base"], Qf_dbase=v["Qf_dbase"],
                               Qf_joint=v["Qf_joint"], Qf_djoint=v["Qf_djoint"], Rf=v["Rf"],
                               enable_fast=v["enable_fast"], enable_compensation=v["enable_compensation"],
-                              design_pose=_vec(v, "design_q"), nominal=plant_params_from(v, _NOMINAL))
+                              design_pose=_vec(v, "design_q"), nominal=plant_params_from(v, _NOMINAL),
+                              design_step=v["design_step"], input_delay=v["input_delay"])
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
 
     def setup(self) -> None:
         self.controller = FastController(self.fast_params())
 
-    def _compute(self):
+    def _compute(self, h=None):
         m = self.checked_inputs(_FAST_INPUTS)
-        tau_m, tau_nf = self.controller.output(np.array(m[3:]), m[0], np.array(m[1:3]))
+        x, tau_0, tau_ns = np.array(m[3:]), m[0], np.array(m[1:3])
+        ctl = self.controller
+        tau_m, tau_nf = ctl.start(x, tau_0, tau_ns) if h is None else ctl.sample(x, tau_0, tau_ns, h)
         v = self.values
         v["tau_m1"], v["tau_m2"] = tau_m.tolist()
         v["tau_nf1"], v["tau_nf2"] = tau_nf.tolist()
@@ -200,4 +236,4 @@ class FastUnit(Unit):
         self._compute()
 
     def step(self, t: float, h: float) -> None:
-        self._compute()
+        self._compute(h)
