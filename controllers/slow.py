@@ -21,6 +21,11 @@ Not in the paper, off by default, for robustness studies: ``rc_leakage`` (z_0' =
 stop integrating on an axis while its RC sum is saturated and s_r pushes it further), and
 ``boundary_layer`` phi > 0 replacing sgn(s) by sat(s / phi).
 
+Ours, off by default, for a slow sample rate: ``design_step`` h_d > 0 (s) computes the virtual
+force gain by the discrete LQR on the zero-order-hold model of eq. 75 over h_d (F is held over
+the step, as the unit holds it: q_s,k+1 = Phi_s q_s,k + Gamma_s F_k, F_k = -K_s q_s,k, with the
+weights of eq. 77), instead of the continuous eq. 78-79.
+
 Ours, off by default, for a host with a delay (docs/reproduction.md): ``input_delay`` d > 0
 (steps) says that the joint torques computed at t_k act on the plant over [t_k + d h,
 t_k + (d + 1) h) (d = 2 under a Jacobi master: slow -> fast -> plant). The unit then evaluates
@@ -39,7 +44,7 @@ import scipy.linalg
 from numba import njit
 
 from ..plant import DEFAULT_PARAMS, PlantParams, rest_state, slow_model
-from .sampled import Predictor, zoh
+from .sampled import Predictor, dlqr, zoh
 from .trajectory import Trajectory
 
 PAPER_GAINS = dict(K_0=(200.0, 40.0, 20.0), K_1=(10.0, 5.0, 1.0), K_2=(10.0, 10.0, 2.0),
@@ -106,6 +111,7 @@ class SlowParams:
     K_c: tuple = (104.0, 88.0)
     nominal: PlantParams = DEFAULT_PARAMS
     input_delay: int = 0  #: ours: steps from reading the inputs to the joint torques acting
+    design_step: float = 0.0  #: ours: > 0 discrete LQR of the virtual force for this step (s)
 
     def __post_init__(self):
         if int(self.input_delay) != self.input_delay or self.input_delay < 0:
@@ -124,7 +130,7 @@ class SlowParams:
         if int(self.N) != self.N or self.N < 0:
             raise ValueError(f"N = {self.N!r} must be a non-negative integer")
         check_weights(self, ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
-                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"), ("Rs",))
+                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping", "design_step"), ("Rs",))
 
     def replace(self, **changes) -> "SlowParams":
         return replace(self, **changes)
@@ -182,10 +188,13 @@ def lqr(A, B, Q, R):
 
 
 def virtual_force_gain(params: SlowParams) -> np.ndarray:
-    """K_s (3x14) with F = -K_s q_s (eq. 79)."""
+    """K_s (3x14) with F = -K_s q_s (eq. 79); with ``design_step`` > 0 the discrete LQR on the
+    ZOH model of eq. 75 over that step (ours)."""
     A, B = virtual_force_model(params)
     Q = np.diag(np.repeat([params.Qs_delta, params.Qs_e, params.Qs_ddelta, params.Qs_de],
                           [4, 3, 4, 3]))
+    if params.design_step > 0:
+        return dlqr(*zoh(A, B, params.design_step), Q, params.Rs * np.eye(3))
     return lqr(A, B, Q, params.Rs * np.eye(3))
 
 

@@ -75,6 +75,9 @@ def _declare_slow():
     out.append(Variable("rc_leakage", "parameter", "1/s", "leakage of z_0 (not the paper)", 0.0, min=0.0))
     out.append(Variable("rc_damping", "parameter", "", "damping ratio of the resonators (not the paper)", 0.0, min=0.0))
     out.append(Variable("anti_windup", "parameter", "", "stop the RC states while saturated (not the paper)", False, type="Boolean"))
+    out.append(Variable("design_step", "parameter", "s",
+                        "discrete LQR of the virtual force for this step; 0: continuous eq. 78 "
+                        "(not the paper)", 0.0, min=0.0))
     out.append(Variable("input_delay", "parameter", "",
                         "steps from reading the inputs to the joint torques acting on the plant (2 "
                         "under a Jacobi master); > 0: predict the slow state that far ahead (not the paper)",
@@ -132,7 +135,8 @@ class SlowUnit(Unit):
                 Qs_delta=v["Qs_delta"], Qs_e=v["Qs_e"], Qs_ddelta=v["Qs_ddelta"], Qs_de=v["Qs_de"],
                 Rs=v["Rs"], rc_leakage=v["rc_leakage"], rc_damping=v["rc_damping"],
                 anti_windup=v["anti_windup"], K_c=(v["Kc_1"], v["Kc_2"]),
-                nominal=plant_params_from(v, _NOMINAL), input_delay=v["input_delay"])
+                nominal=plant_params_from(v, _NOMINAL), input_delay=v["input_delay"],
+                design_step=v["design_step"])
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
 
