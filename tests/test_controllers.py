@@ -181,3 +181,115 @@ def test_slow_unit_state_round_trip_is_bitwise():
     first = run()
     unit.set_state(saved)
     assert run() == first
+
+
+# ---------------------------------------------------------------------------------------------
+# ours, not the paper's: design for the sample rate (design_step) and host delay (input_delay)
+
+
+def test_discrete_fast_lqr_solves_the_discrete_riccati_equation_and_tends_to_eq86():
+    from flexrobot.controllers.fast import sampled_fast_model
+
+    fp = FastParams()
+    h = 0.01
+    fd = fp.replace(design_step=h)
+    Phi, Gam = sampled_fast_model(fd, h)
+    Q = np.diag([fp.Qf_base, fp.Qf_dbase, fp.Qf_joint, fp.Qf_joint, fp.Qf_djoint, fp.Qf_djoint])
+    R = fp.Rf * np.eye(2)
+    P = scipy.linalg.solve_discrete_are(Phi, Gam, Q, R)
+    K = fast_gain(fd)
+    np.testing.assert_allclose(K, np.linalg.solve(R + Gam.T @ P @ Gam, Gam.T @ P @ Phi), rtol=1e-9)
+    assert np.abs(np.linalg.eigvals(Phi - Gam @ K)).max() < 1
+    # the sampled compensation is a held feedback: for h -> 0 the model is I + h A_f, h B_f of
+    # eq. 29 with the compensation, and the discrete LQR (Q, R per step) tends to eq. 86
+    A, B = plant.fast_model(plant.rest_state(fp.design_pose), fp.nominal, fp.K_c)
+    hf = 1e-6 / np.sqrt(fp.nominal.mu)
+    Phi0, Gam0 = sampled_fast_model(fp, 1e-6)
+    np.testing.assert_allclose((Phi0 - np.eye(6)) / hf, A, rtol=1e-3, atol=1e-5 * np.abs(A).max())
+    np.testing.assert_allclose(Gam0 / hf, B, rtol=1e-3, atol=1e-5 * np.abs(B).max())
+    K_small = fast_gain(fp.replace(design_step=1e-6))
+    np.testing.assert_allclose(K_small, fast_gain(fp), rtol=2e-3, atol=2e-3 * np.abs(fast_gain(fp)).max())
+
+
+def test_discrete_virtual_force_gain_tends_to_eq79():
+    p = SlowParams()
+    K = SlowController(p).K_s
+    h = 1e-5
+    K_small = SlowController(p.replace(design_step=h)).K_s
+    np.testing.assert_allclose(K_small, K, rtol=1e-2, atol=1e-2 * np.abs(K).max())
+    assert not np.allclose(SlowController(p.replace(design_step=0.01)).K_s, K, rtol=0.05)
+
+
+def test_predictor_equals_the_linear_model_integrated_with_the_inputs_held():
+    from scipy.integrate import solve_ivp
+
+    from flexrobot.controllers.sampled import Predictor, plant_linear_model
+
+    A, B = plant_linear_model((1.0, 0.8, 1.2), plant.DEFAULT_PARAMS)
+    x0 = plant.rest_state((1.0, 0.8, 1.2)) + RNG.normal(0, 1e-3, 20)
+    u = RNG.normal(0, 1.0, (3, 3))
+    h = 2e-3
+    x = x0
+    for uj in u:
+        x = solve_ivp(lambda t, y: A @ y + B @ uj, (0, h), x, rtol=1e-12, atol=1e-14).y[:, -1]
+    np.testing.assert_allclose(Predictor(A, B, 3)(x0, u, h), x, rtol=1e-8, atol=1e-12)
+    np.testing.assert_array_equal(Predictor(A, B, 0)(x0, np.zeros((0, 3)), h), x0)
+    # the linear model is the plant's: one step of the nonlinear plant from near rest agrees
+    x_nl = plant.Integrator(method="rk4").advance(x0, u[0], h)
+    err = np.abs(Predictor(A, B, 1)(x0, u[:1], h) - x_nl)
+    assert err.max() < 0.05 * np.abs(x_nl - x0)[10:].max()  # second order in the deviation from rest
+
+
+def test_without_the_new_parameters_the_units_compute_what_they_did():
+    """input_delay = 0: sample() is output(); the units' outputs at a step are the memoryless law."""
+    fast = FastController(FastParams())
+    x = plant.INITIAL_STATE + RNG.normal(0, 1e-2, 20)
+    assert fast.history.shape == (0, 3)
+    for a, b in zip(fast.sample(x, 1.0, np.array([2.0, -1.0]), 1e-3), fast.output(x, 1.0, np.array([2.0, -1.0]))):
+        np.testing.assert_array_equal(a, b)
+    slow = SlowController(SlowParams())
+    inp = random_slow_inputs()
+    np.testing.assert_array_equal(slow.sample(0.3, 1e-3, *inp)[0], SlowController(SlowParams()).output(0.3, *inp)[0])
+
+
+def test_fast_unit_with_input_delay_predicts_with_its_own_last_output():
+    from flexrobot.controllers.sampled import Predictor, plant_linear_model
+
+    unit = FastUnit(input_delay=1)
+    x = plant.INITIAL_STATE.copy()
+    x[[0, 8, 9]] = [0.001, 0.72, 0.49]
+    names = ["tau_0", "tau_ns1", "tau_ns2", *plant.STATE_NAMES]
+    values = [3.0, 2.0, -1.0, *x]
+    for n, v in zip(names, values):
+        unit[n] = v
+    unit.initialize(0.0)
+    first = np.array([unit["tau_m1"], unit["tau_m2"]])
+    np.testing.assert_array_equal(unit.delay_history, [[3.0, *first]])  # applied over [t_0, t_1)
+    h = 1e-3
+    unit.do_step(0.0, h)
+    ctl = unit.controller
+    x_pred = Predictor(*plant_linear_model(ctl.params.design_pose, ctl.params.nominal), 1)(x, [[3.0, *first]], h)
+    expected, _ = FastController(FastParams()).output(x_pred, 3.0, np.array([2.0, -1.0]))
+    np.testing.assert_allclose([unit["tau_m1"], unit["tau_m2"]], expected, rtol=1e-12)
+    np.testing.assert_allclose(unit.delay_history[0, 1:], expected, rtol=1e-12)
+    saved = unit.get_state()
+    unit.do_step(h, h)
+    after = [unit["tau_m1"], unit["tau_m2"]]
+    unit.set_state(saved)
+    unit.do_step(h, h)
+    assert [unit["tau_m1"], unit["tau_m2"]] == after  # the history is part of the state
+
+
+def test_slow_unit_with_input_delay_reports_q_d_at_its_own_time_and_keeps_its_history():
+    unit = SlowUnit(input_delay=2, qd_amplitude_1=0.2, period=2.0)
+    unit.initialize(0.0)
+    for k in range(5):
+        unit["dq_1"] = 0.1 * k
+        unit.do_step(k * 1e-3, 1e-3)
+    assert unit["qd_1"] == pytest.approx(0.8 + 0.2 * np.sin(2 * np.pi * 4e-3 / 2.0), abs=1e-15)
+    assert unit.delay_history.shape == (2, 3)
+    np.testing.assert_array_equal(unit.delay_history[-1], [unit["tau_0"], unit["tau_ns1"], unit["tau_ns2"]])
+    with pytest.raises(ValueError, match="input_delay"):
+        SlowParams(input_delay=-1)
+    with pytest.raises(ParameterError, match="design_step"):
+        FastUnit(design_step=-1.0).initialize(0.0)
