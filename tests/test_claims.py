@@ -271,3 +271,74 @@ def test_rk4_search_runs_agree_with_dopri5():
     a, b = (r.array() for r in runs)
     assert all(r.completed for r in runs)
     assert np.abs(a - b).max() < 1e-6
+
+
+# ---------------------------------------------------------------------------------------------
+# ours: the loop designed for the paper's 10 ms step (issue 16), and under a Jacobi master (issue 9)
+
+from pathlib import Path  # noqa: E402
+
+from flexrobot.controllers.loopmap import loop_growth as sampled_growth  # noqa: E402
+from flexrobot.cosim.run import run_scenario  # noqa: E402
+from flexrobot.cosim.scenario import read_toml  # noqa: E402
+
+SCENARIOS = Path(__file__).parents[1] / "scenarios"
+
+
+def scenario_parameters(name):
+    """(slow, fast) start values of a shipped scenario (what the FMUs get)."""
+    comps = read_toml(SCENARIOS / f"{name}.toml")["components"]
+    return dict(comps["slow"].get("parameters", {})), dict(comps["fast"].get("parameters", {}))
+
+
+def test_ours_10ms_one_step_map_is_stable_at_its_design_point_and_the_papers_is_not():
+    slow, fast = scenario_parameters("ours-10ms")
+    assert slow["design_step"] == fast["design_step"] == 0.01
+    ours = sampled_growth(0.01, slow, fast)
+    assert ours.radius < 1.0 and ours.rate < 0
+    paper = sampled_growth(0.01, *scenario_parameters("paper-ilrci"))
+    assert paper.radius > 10.0                                # diverges within a few samples
+    # the paper's RC gains are what 10 ms cannot carry, even with the sampled design
+    papers_rc = {**slow, "Q0_0": 15.0, "Q0_1": 40.0, "Q0_2": 25.0, "Qk_0": 20.0, "Qk_1": 20.0, "Qk_2": 20.0}
+    assert sampled_growth(0.01, papers_rc, fast).rate > 1.0
+
+
+def test_ours_10ms_tracks_and_costs_against_1ms():
+    ours = run_scenario(SCENARIOS / "ours-10ms.toml", engine="direct", plots=False)
+    ref = run_scenario(SCENARIOS / "ours.toml", engine="direct", plots=False)
+    assert ours["passed"], [c for c in ours["checks"] if not c["passed"]]
+    m, r = ours["metrics"], ref["metrics"]
+    assert max(m["final_error"]) <= 0.02
+    # the cost: link vibration several times the 1 ms loop's; motor torques far below it
+    assert m["rms_deformation"]["delta_21"] > 1.2 * r["rms_deformation"]["delta_21"]
+    assert max(m["peak_tau_m"]) < 0.05 * max(r["peak_tau_m"])
+
+
+@pytest.mark.parametrize("name", ["paper-ilrci", "ours"])
+def test_linearized_jacobi_loop_is_unstable_and_the_compensation_restores_gauss_seidel(name):
+    slow, fast = scenario_parameters(name)
+    gs = sampled_growth(1e-3, slow, fast)
+    jacobi = sampled_growth(1e-3, slow, fast, delay=1)
+    comp = sampled_growth(1e-3, {**slow, "input_delay": 2}, {**fast, "input_delay": 1}, delay=1)
+    assert gs.radius < 1.0 < jacobi.radius and jacobi.rate > 1.0
+    assert comp.radius < 1.0
+    assert comp.rate == pytest.approx(gs.rate, rel=0.01)      # the slowest mode is the GS one
+    # the fast unit's compensation alone is not enough: the slow torques' delay destabilizes the
+    # compensated joint mode (the slow unit's alone suffices with the boundary layer of ours.toml)
+    assert sampled_growth(1e-3, slow, {**fast, "input_delay": 1}, delay=1).rate > 1.0
+    slow_only = sampled_growth(1e-3, {**slow, "input_delay": 2}, fast, delay=1)
+    assert (slow_only.rate > 1.0) if name == "paper-ilrci" else (slow_only.radius < 1.0)
+
+
+def test_paper_scenario_under_jacobi_with_the_compensation_stays_within_the_gauss_seidel_error():
+    short = {"experiment.stop_time": 6.0}
+    jac = {**short, "experiment.algorithm": "jacobi"}
+    comp = {**jac, "fast.input_delay": 1, "slow.input_delay": 2}
+    gs = run_scenario(SCENARIOS / "paper-ilrci.toml", short, engine="direct", plots=False)
+    plain = run_scenario(SCENARIOS / "paper-ilrci.toml", jac, engine="direct", plots=False)
+    ok = run_scenario(SCENARIOS / "paper-ilrci.toml", comp, engine="direct", plots=False)
+    assert not plain["completed"] and plain["t_end"] < 6.0   # measured: non-finite at 4.95 s
+    assert ok["completed"]
+    e_gs, e_ok = np.array(gs["metrics"]["rms_error_second_half"]), np.array(ok["metrics"]["rms_error_second_half"])
+    assert np.all(e_ok <= np.maximum(2 * e_gs, 1e-3))
+    assert np.all(np.array(ok["metrics"]["final_error"]) <= np.maximum(2 * np.array(gs["metrics"]["final_error"]), 1e-3))
