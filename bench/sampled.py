@@ -91,6 +91,12 @@ def exp_steps(quick=False):
         best = min((g(h, {**sl, **extra}, {**fa, **fw}) for fw in FAST_GRID), key=lambda r: r.rate)
         print(f"  10 ms, ours with {name}: over {len(FAST_GRID)} fast weightings best {gtxt(best)}, "
               f"worst {gtxt(worst)}", flush=True)
+    # the compensation K_c once the fast LQR is designed on the sampled model with it inside
+    for kc in (10.0, 30.0, 104.0, 300.0):
+        sl, fa = designed(h)
+        k = {"Kc_1": kc, "Kc_2": kc}
+        print(f"  10 ms, ours with K_c = {kc:g} (both joints, slow model too): "
+              f"{gtxt(g(h, {**sl, **k}, {**fa, **k}))}", flush=True)
 
 
 #: fast weightings (with Rf = 100) tried in the ablations at 10 ms
@@ -160,6 +166,11 @@ def exp_margins(quick=False):
             plain = g(1e-3, sl, PAPER_FAST, d)
             comp = g(1e-3, *compensated(d, sl, PAPER_FAST), d)
             print(f"  {name}, delay {d} steps: without {gtxt(plain)}; with {gtxt(comp)}", flush=True)
+    print("\n== Jacobi (delay 1) at 1 ms, one unit compensated ==")
+    for name, sl in (("paper-ilrci", PAPER_SLOW), ("ours", OURS_SLOW)):
+        fast_only = g(1e-3, sl, {**PAPER_FAST, "input_delay": 1}, 1)
+        slow_only = g(1e-3, {**sl, "input_delay": 2}, PAPER_FAST, 1)
+        print(f"  {name}: fast only {gtxt(fast_only)}; slow only {gtxt(slow_only)}", flush=True)
     print("\n== step margin under Jacobi (delay 1), with the compensation ==")
     for name, sl in (("paper-ilrci", PAPER_SLOW), ("ours", OURS_SLOW)):
         for h in (5e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3):
