@@ -82,9 +82,21 @@ def _declare_slow():
                         d.rc_damping, min=0.0))
     out.append(Variable("anti_windup", "parameter", "", "stop the RC states while saturated (not the paper)",
                         d.anti_windup, type="Boolean"))
+    out += _sampled(d, "the virtual force (eq. 78)", "the joint torques", 2, "the slow state")
     out += _compensation("compensation of the slow model R (eq. 22):")
     out += plant_parameter_variables(_NOMINAL, "controller's nominal model: ")
     return tuple(out)
+
+
+def _sampled(params, law, torques, jacobi_delay, state):
+    """design_step and input_delay: the sampled design and the host-delay prediction (ours)."""
+    return [Variable("design_step", "parameter", "s",
+                     f"discrete LQR of {law} for this step; 0: the continuous design (not the paper)",
+                     params.design_step, min=0.0),
+            Variable("input_delay", "parameter", "",
+                     f"steps from reading the inputs to {torques} acting on the plant ({jacobi_delay} "
+                     f"under a Jacobi master); > 0: predict {state} that far ahead (not the paper)",
+                     params.input_delay, type="Integer", min=0)]
 
 
 def _declare_fast():
@@ -104,6 +116,7 @@ def _declare_fast():
     out.append(Variable("enable_compensation", "parameter", "", "joint flexibility compensation on (off: K_c = 0)",
                         _FAST.enable_compensation, type="Boolean"))
     out += _per_axis("design_q", "rad", "pose the fast model is designed at", _FAST.design_pose)
+    out += _sampled(_FAST, "the sampled fast subsystem (eq. 86)", "tau_m", 1, "the plant state")
     out += plant_parameter_variables(_NOMINAL, "controller's nominal model: ")
     return tuple(out)
 
@@ -137,7 +150,8 @@ def slow_params(values: dict) -> SlowParams:
             Qs_delta=v["Qs_delta"], Qs_e=v["Qs_e"], Qs_ddelta=v["Qs_ddelta"], Qs_de=v["Qs_de"],
             Rs=v["Rs"], rc_leakage=v["rc_leakage"], rc_damping=v["rc_damping"],
             anti_windup=v["anti_windup"], K_c=(v["Kc_1"], v["Kc_2"]),
-            nominal=plant_params_from(v, _NOMINAL))
+            nominal=plant_params_from(v, _NOMINAL), input_delay=v["input_delay"],
+            design_step=v["design_step"])
     except ValueError as exc:
         raise _unit_error(exc, v) from exc
 
@@ -149,6 +163,7 @@ def fast_params(values: dict) -> FastParams:
         return FastParams(K_c=(v["Kc_1"], v["Kc_2"]), Qf_base=v["Qf_base"], Qf_dbase=v["Qf_dbase"],
                           Qf_joint=v["Qf_joint"], Qf_djoint=v["Qf_djoint"], Rf=v["Rf"],
                           enable_fast=v["enable_fast"], enable_compensation=v["enable_compensation"],
-                          design_pose=_vec(v, "design_q"), nominal=plant_params_from(v, _NOMINAL))
+                          design_pose=_vec(v, "design_q"), nominal=plant_params_from(v, _NOMINAL),
+                          design_step=v["design_step"], input_delay=v["input_delay"])
     except ValueError as exc:
         raise _unit_error(exc, v) from exc

@@ -43,6 +43,14 @@ def check_weights(params, non_negative, positive) -> None:
             raise ParameterError(f"{name} = {value!r} must be a finite positive number", name)
 
 
+def _check_delay(params) -> None:
+    """ParameterError unless ``input_delay`` is a non-negative integer (then made an int)."""
+    d = params.input_delay
+    if isinstance(d, bool) or int(d) != d or d < 0:
+        raise ParameterError(f"input_delay = {d!r} must be a non-negative integer", "input_delay")
+    object.__setattr__(params, "input_delay", int(d))
+
+
 @dataclass(frozen=True)
 class SlowParams:
     """Gains and switches of the slow controller; defaults are the paper's (section 4).
@@ -81,8 +89,11 @@ class SlowParams:
     anti_windup: bool = False
     K_c: tuple = PAPER_K_C
     nominal: PlantParams = DEFAULT_PARAMS
+    input_delay: int = 0  #: ours: steps from reading the inputs to the joint torques acting
+    design_step: float = 0.0  #: ours: > 0 discrete LQR of the virtual force for this step (s)
 
     def __post_init__(self):
+        _check_delay(self)
         for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b"):
             v = _vec3(getattr(self, name), name)
             if np.any(v < 0):
@@ -96,7 +107,7 @@ class SlowParams:
         if int(self.N) != self.N or self.N < 0:
             raise ParameterError(f"N = {self.N!r} must be a non-negative integer", "N")
         check_weights(self, ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",
-                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping"), ("Rs",))
+                             "Qs_ddelta", "Qs_de", "rc_leakage", "rc_damping", "design_step"), ("Rs",))
 
     def replace(self, **changes) -> "SlowParams":
         return replace(self, **changes)
@@ -122,13 +133,16 @@ class FastParams:
     enable_compensation: bool = True
     design_pose: tuple = PAPER_TARGET
     nominal: PlantParams = DEFAULT_PARAMS
+    design_step: float = 0.0  #: ours: > 0 discrete LQR for this step (s); 0 continuous (eq. 86)
+    input_delay: int = 0  #: ours: steps from reading the inputs to tau_m acting on the plant
 
     def __post_init__(self):
         K_c = np.asarray(self.K_c, float).reshape(-1)
         if K_c.shape != (2,) or not np.all(np.isfinite(K_c)) or np.any(K_c < 0):
             raise ParameterError(f"K_c = {self.K_c!r} must be 2 finite non-negative numbers", "K_c")
         object.__setattr__(self, "K_c", tuple(K_c))
-        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint"), ("Rf",))
+        check_weights(self, ("Qf_base", "Qf_dbase", "Qf_joint", "Qf_djoint", "design_step"), ("Rf",))
+        _check_delay(self)
 
     def replace(self, **changes) -> "FastParams":
         return replace(self, **changes)

@@ -20,6 +20,19 @@ Not in the paper, off by default, for robustness studies: ``rc_leakage`` (z_0' =
 ``rc_damping`` (z_k'' + 2 zeta k w z_k' + (k w)^2 z_k = Q_k s), ``anti_windup`` (the RC states
 stop integrating on an axis while its RC sum is saturated and s_r pushes it further), and
 ``boundary_layer`` phi > 0 replacing sgn(s) by sat(s / phi).
+
+Ours, off by default, for a slow sample rate: ``design_step`` h_d > 0 (s) computes the virtual
+force gain by the discrete LQR on the zero-order-hold model of eq. 75 over h_d (F is held over
+the step, as the unit holds it: q_s,k+1 = Phi_s q_s,k + Gamma_s F_k, F_k = -K_s q_s,k, with the
+weights of eq. 77), instead of the continuous eq. 78-79.
+
+Ours, off by default, for a host with a delay (docs/reproduction.md): ``input_delay`` d > 0
+(steps) says that the joint torques computed at t_k act on the plant over [t_k + d h,
+t_k + (d + 1) h) (d = 2 under a Jacobi master: slow -> fast -> plant). The unit then evaluates
+the law at t_k + d h on the slow state predicted that far on its nominal slow model (eq. 22 at
+the target offset, at rest, linearized: R ddq_ojd + [0; K_delta delta] = [tau_oj; 0]) driven by
+its own last d outputs (the base torque, which arrives one step earlier under Jacobi, is taken
+with the same delay). Its past outputs are its state.
 """
 
 from __future__ import annotations
@@ -31,6 +44,7 @@ from numba import njit
 from ..plant.decomposition import slow_model
 from ..plant.model import rest_state
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
+from .sampled import Predictor, dlqr, zoh
 
 
 def desired_torque(params: SlowParams, t) -> np.ndarray:
@@ -85,20 +99,31 @@ def lqr(A, B, Q, R):
 
 
 def virtual_force_gain(params: SlowParams) -> np.ndarray:
-    """K_s (3x14) with F = -K_s q_s (eq. 79)."""
+    """K_s (3x14) with F = -K_s q_s (eq. 79); with ``design_step`` > 0 the discrete LQR on the
+    ZOH model of eq. 75 over that step (ours)."""
     A, B = virtual_force_model(params)
     Q = np.diag(np.repeat([params.Qs_delta, params.Qs_e, params.Qs_ddelta, params.Qs_de],
                           [4, 3, 4, 3]))
+    if params.design_step > 0:
+        return dlqr(*zoh(A, B, params.design_step), Q, params.Rs * np.eye(3))
     return lqr(A, B, Q, params.Rs * np.eye(3))
 
 
-def _zoh(A, B, h):
-    """Exact discretization over h of dx/dt = A x + B u with u held: (Ad, Bd)."""
-    n, m = B.shape
-    E = np.zeros((n + m, n + m))
-    E[:n, :n], E[:n, n:] = A, B
-    Phi = scipy.linalg.expm(E * h)
-    return Phi[:n, :n], Phi[:n, n:]
+def slow_linear_model(params: SlowParams):
+    """(A, B) (14x14, 14x3) of the slow model (eq. 22) linearized about rest at the target offset,
+    nominal model: state [q (3), delta (4), dq (3), ddelta (4)], input tau_oj (ours, for the
+    delay prediction)."""
+    s = slow_model(rest_state(params.trajectory.offset), params.nominal, params.K_c)
+    K = np.zeros((7, 7))
+    K[3:, 3:] = np.diag(s.K_delta)
+    E = np.zeros((7, 3))
+    E[:3] = np.eye(3)
+    A = np.zeros((14, 14))
+    A[:7, 7:] = np.eye(7)
+    A[7:, :7] = -np.linalg.solve(s.R, K)
+    B = np.zeros((14, 3))
+    B[7:] = np.linalg.solve(s.R, E)
+    return A, B
 
 
 @njit(cache=True)
@@ -137,6 +162,10 @@ class SlowController:
         self.w = np.zeros(self._n)  # [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)]
         self._h = None
         self._last = None
+        d = p.input_delay
+        self.predictor = Predictor(*slow_linear_model(p), d) if d else None
+        #: (d, 3) the torques tau_oj of the last d samples, oldest first (what acts over the next d steps)
+        self.history = np.zeros((d, 3))
 
     def _build_linear_states(self):
         """Continuous A and the inputs of s_r (B_s) and F (B_F) of all linear states (block diagonal)."""
@@ -168,7 +197,7 @@ class SlowController:
 
     def _discretize(self, h):
         if self._h != h:
-            self._Ad, self._Bd = _zoh(self._A, self._B, h)
+            self._Ad, self._Bd = zoh(self._A, self._B, h)
             self._h = h
 
     def output(self, t, q, dq, delta, ddelta):
@@ -179,6 +208,25 @@ class SlowController:
             qd, dqd, q, dq, delta, ddelta, self.w, self._eh, self.K_s, self._C, self.K_0,
             self.K_1, self.K_2, self.gamma, p.boundary_layer, p.enable_rc, p.anti_windup)
         return tau, {"qd": qd, "qh": qh, "F": F, "u_rc": u_rc}
+
+    def start(self, t, q, dq, delta, ddelta):
+        """output() at t_0; it fills the history (a host with a delay applies it first)."""
+        tau, info = self.output(t, q, dq, delta, ddelta)
+        self.history[:] = tau
+        return tau, info
+
+    def sample(self, t, h, q, dq, delta, ddelta):
+        """output() for the sample at t_k with step h: with input_delay d > 0, at t_k + d h on the
+        slow state predicted that far (see the module docstring)."""
+        if self.predictor is None:
+            return self.output(t, q, dq, delta, ddelta)
+        d = self.params.input_delay
+        xs = self.predictor(np.concatenate((q, delta, dq, ddelta)), self.history, h)
+        tau, info = self.output(t + d * h, xs[0:3], xs[7:10], xs[3:7], xs[10:14])
+        info["qd"] = self.params.trajectory(t)[0]  # the output q_d stays the one at t_k
+        self.history[:-1] = self.history[1:]
+        self.history[-1] = tau
+        return tau, info
 
     def advance(self, h):
         """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""

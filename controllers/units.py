@@ -14,7 +14,20 @@ from .fast import FastController
 from .slow import SlowController
 
 
-class SlowUnit(Unit):
+class _DelayHistory:
+    """The ``delay_history`` state of a unit whose controller keeps its last outputs (input_delay)."""
+
+    @property
+    def delay_history(self) -> np.ndarray:
+        """The torques of the last input_delay samples, oldest first."""
+        return self.controller.history
+
+    @delay_history.setter
+    def delay_history(self, hist) -> None:
+        self.controller.history = np.array(hist, dtype=float).reshape(-1, 3)
+
+
+class SlowUnit(_DelayHistory, Unit):
     """SlowRLC: the ILRC / ILRCI of eqs. 45-48 and 69-79 as a sampled-data unit.
 
     u = [q (3), dq (3), delta (4), ddelta (4)]; y = [tau_oj (3), q_d (3), q_h (3), F (3),
@@ -22,7 +35,7 @@ class SlowUnit(Unit):
     """
 
     VARIABLES = SLOW_VARIABLES
-    STATE = ("rc_state",)
+    STATE = ("rc_state", "delay_history")
 
     @property
     def rc_state(self) -> np.ndarray:
@@ -39,10 +52,12 @@ class SlowUnit(Unit):
     def setup(self) -> None:
         self.controller = SlowController(self.slow_params())
 
-    def _compute(self, t):
+    def _compute(self, t, h=None):
+        """The outputs at t: the first sample (h None), or a step of h (delay prediction)."""
         self.check_inputs()
-        u, y = self.u, self.y
-        tau, info = self.controller.output(t, u[0:3], u[3:6], u[6:10], u[10:14])
+        u, y, ctl = self.u, self.y, self.controller
+        args = (u[0:3], u[3:6], u[6:10], u[10:14])
+        tau, info = ctl.start(t, *args) if h is None else ctl.sample(t, h, *args)
         y[0:3] = tau
         y[3:6], y[6:9], y[9:12], y[12:15] = info["qd"], info["qh"], info["F"], info["u_rc"]
 
@@ -50,18 +65,19 @@ class SlowUnit(Unit):
         self._compute(self.time)
 
     def step(self, t: float, h: float) -> None:
-        self._compute(t)
+        self._compute(t, h)
         self.controller.advance(h)
 
 
-class FastUnit(Unit):
-    """FastLQR: the fast LQR (eqs. 84-86) and the compensation of eq. 13, memoryless.
+class FastUnit(_DelayHistory, Unit):
+    """FastLQR: the fast LQR (eqs. 84-86) and the compensation of eq. 13; memoryless but for
+    the delay prediction.
 
     u = [tau_0, tau_ns1, tau_ns2, the plant state (20)]; y = [tau_m (2), tau_nf (2)].
     """
 
     VARIABLES = FAST_VARIABLES
-    STATE = ()
+    STATE = ("delay_history",)
 
     def fast_params(self):
         return fast_params(self.values)
@@ -69,14 +85,16 @@ class FastUnit(Unit):
     def setup(self) -> None:
         self.controller = FastController(self.fast_params())
 
-    def _compute(self):
+    def _compute(self, h=None):
+        """The outputs now: the first sample (h None), or a step of h (delay prediction)."""
         self.check_inputs()
-        u, y = self.u, self.y
-        tau_m, tau_nf = self.controller.output(u[3:], u[0], u[1:3])
+        u, y, ctl = self.u, self.y, self.controller
+        args = (u[3:], u[0], u[1:3])
+        tau_m, tau_nf = ctl.start(*args) if h is None else ctl.sample(*args, h)
         y[0:2], y[2:4] = tau_m, tau_nf
 
     def compute_initial_outputs(self) -> None:
         self._compute()
 
     def step(self, t: float, h: float) -> None:
-        self._compute()
+        self._compute(h)
