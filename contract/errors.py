@@ -15,7 +15,9 @@
     ├── IntegrationError (ArithmeticError)  the plant's integration failed over a step
     ├── CosimError                      the master could not go on
     │   └── ComponentError              a component failed: names it, the time and the reason
-    └── BuildError (RuntimeError)       the FMUs could not be built
+    ├── BuildError (RuntimeError)       the FMUs could not be built
+    └── FlexrobotWarning (UserWarning)  base of flexrobot's warnings
+        └── SSPWarning                  something of a scenario that other tools will not see
 
 Anything that is not a :class:`UserError` reaching the command line is a bug or a failure of the
 machine: it prints a short internal-error line and exits with status 1 (``--debug``: the
@@ -88,6 +90,14 @@ class BuildError(FlexrobotError, RuntimeError):
     """The FMUs could not be built."""
 
 
+class FlexrobotWarning(FlexrobotError, UserWarning):
+    """Base of flexrobot's warnings (``warnings.warn(..., FlexrobotWarning)``)."""
+
+
+class SSPWarning(FlexrobotWarning):
+    """Something of the scenario that other tools will not see in the SSP."""
+
+
 __all__ = ["BuildError", "ComponentError", "CosimError", "FMUError", "FlexrobotError",
-           "IntegrationError", "ParameterError", "ScenarioError", "StepError", "UnitError",
-           "UsageError", "UserError"]
+           "FlexrobotWarning", "IntegrationError", "ParameterError", "SSPWarning", "ScenarioError",
+           "StepError", "UnitError", "UsageError", "UserError"]

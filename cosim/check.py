@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contract import BUILTINS, FMUError
+from ..contract import BUILTINS
 from .components.fmu import FMUComponent, load_description
 from .master import Master
 
@@ -92,13 +92,11 @@ def _physics(mid: str, path: Path) -> Check:
 
 
 def check_fmu(path: Path | str) -> list[Check]:
-    """Every check, in order; a failed early check skips those that need it."""
+    """Every check, in order; a failed early check skips those that need it. FMUError (a user's
+    mistake) when the file is not an FMI 2.0 Co-Simulation FMU at all."""
     path = Path(path)
     out = []
-    try:
-        md = load_description(path)
-    except FMUError as exc:
-        return [Check("FMI 2.0 Co-Simulation FMU", False, str(exc))]
+    md = load_description(path)
     from fmpy.validation import validate_fmu
 
     problems = validate_fmu(str(path))

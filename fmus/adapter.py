@@ -222,7 +222,7 @@ class UnitSlave(Fmi2Slave):
 
     # ---- model description -------------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:
-        """modelDescription.xml from the unit's declaration."""
+        """modelDescription.xml from the unit's declaration (FMI 2.0, elements in its order)."""
         model_options = model_options or {}
         variables = self.UNIT.VARIABLES
         cls = type(self)  # pythonfmu's __init__ shadows these class attributes with None
@@ -239,57 +239,66 @@ class UnitSlave(Fmi2Slave):
                   canGetAndSetFMUstate="true", canSerializeFMUstate="true")
         cs.update({k: str(v).lower() for k, v in model_options.items() if k in cs})
         SubElement(root, "CoSimulation", cs)
-        used = sorted({v.unit for v in variables if v.unit and v.type == "Real"})
-        unit_defs = SubElement(root, "UnitDefinitions")
-        for unit in used:
-            u = SubElement(unit_defs, "Unit", dict(name=unit))
-            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()})
+        _unit_definitions(SubElement(root, "UnitDefinitions"), variables)
         enums = [v for v in variables if v.type == "Enumeration"]
         if enums:
-            types = SubElement(root, "TypeDefinitions")
-            for var in enums:
-                simple = SubElement(SubElement(types, "SimpleType", dict(name=_enum_type(var))),
-                                    "Enumeration")
-                for i, item in enumerate(var.items, start=1):
-                    SubElement(simple, "Item", dict(name=item, value=str(i)))
+            _type_definitions(SubElement(root, "TypeDefinitions"), enums)
         cats = SubElement(root, "LogCategories")
         for name, descr in self.log_categories.items():
             SubElement(cats, "Category", dict(name=name, description=descr))
         start, stop, step = self.DEFAULT_EXPERIMENT
         SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
         mv = SubElement(root, "ModelVariables")
-        inputs = []
-        outputs = []
         for vr, var in enumerate(variables):
-            attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
-                         causality=var.causality, variability=var.variability)
-            if var.causality == "output":
-                attrs["initial"] = "calculated"
-                outputs.append((vr, var))
-            elif var.causality == "input":
-                inputs.append(vr)
-            sv = SubElement(mv, "ScalarVariable", attrs)
-            type_attrs = {"declaredType": _enum_type(var)} if var.items else {}
-            if var.causality != "output":
-                type_attrs["start"] = _xml_value(var.info().start, var.type)
-            if var.type == "Real" and var.unit:
-                type_attrs["unit"] = var.unit
-            if var.type in ("Real", "Integer", "Enumeration"):
-                if var.min is not None:
-                    type_attrs["min"] = _xml_value(var.min, var.type)
-                if var.max is not None:
-                    type_attrs["max"] = _xml_value(var.max, var.type)
-            SubElement(sv, var.type, type_attrs)
-        ms = SubElement(root, "ModelStructure")
-        if outputs:
-            outs = SubElement(ms, "Outputs")
-            for vr, var in outputs:
-                deps = " ".join(str(i + 1) for i in inputs) if var.depends_on_inputs else ""
-                SubElement(outs, "Unknown", dict(index=str(vr + 1), dependencies=deps))
-            init = SubElement(ms, "InitialUnknowns")
-            for vr, var in outputs:
-                SubElement(init, "Unknown", dict(index=str(vr + 1)))
+            _scalar_variable(mv, vr, var)
+        _model_structure(SubElement(root, "ModelStructure"), variables)
         return root
+
+
+def _unit_definitions(node, variables) -> None:
+    for unit in sorted({v.unit for v in variables if v.unit and v.type == "Real"}):
+        u = SubElement(node, "Unit", dict(name=unit))
+        SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()})
+
+
+def _type_definitions(node, enums) -> None:
+    for var in enums:
+        simple = SubElement(SubElement(node, "SimpleType", dict(name=_enum_type(var))), "Enumeration")
+        for i, item in enumerate(var.items, start=1):
+            SubElement(simple, "Item", dict(name=item, value=str(i)))
+
+
+def _scalar_variable(node, vr: int, var) -> None:
+    """One ScalarVariable: its attributes, and its type element with start, unit and bounds."""
+    attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
+                 causality=var.causality, variability=var.variability)
+    if var.causality == "output":
+        attrs["initial"] = "calculated"
+    sv = SubElement(node, "ScalarVariable", attrs)
+    type_attrs = {"declaredType": _enum_type(var)} if var.items else {}
+    if var.causality != "output":
+        type_attrs["start"] = _xml_value(var.info().start, var.type)
+    if var.type == "Real" and var.unit:
+        type_attrs["unit"] = var.unit
+    if var.type in ("Real", "Integer", "Enumeration"):
+        for bound in ("min", "max"):
+            if getattr(var, bound) is not None:
+                type_attrs[bound] = _xml_value(getattr(var, bound), var.type)
+    SubElement(sv, var.type, type_attrs)
+
+
+def _model_structure(node, variables) -> None:
+    """Outputs with their dependencies (every input, or none) and the initial unknowns."""
+    inputs = [vr for vr, v in enumerate(variables) if v.causality == "input"]
+    outputs = [(vr, v) for vr, v in enumerate(variables) if v.causality == "output"]
+    if outputs:
+        outs = SubElement(node, "Outputs")
+        for vr, var in outputs:
+            deps = " ".join(str(i + 1) for i in inputs) if var.depends_on_inputs else ""
+            SubElement(outs, "Unknown", dict(index=str(vr + 1), dependencies=deps))
+        init = SubElement(node, "InitialUnknowns")
+        for vr, var in outputs:
+            SubElement(init, "Unknown", dict(index=str(vr + 1)))
 
 
 def _text(what) -> str:

@@ -49,7 +49,7 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
-from ...contract import BUILTINS, ScenarioError, catalogue
+from ...contract import BUILTINS, ScenarioError, SSPWarning, catalogue
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -63,10 +63,6 @@ PARAMETER_SET = "default"  #: the name of every component's parameter set (ecos:
 ANNOTATION_TYPE = "org.flexrobot.scenario"
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
 _TYPES = ("Real", "Integer", "Boolean", "String")
-
-
-class SSPWarning(UserWarning):
-    """Something of the scenario that other tools will not see in the SSP."""
 
 
 def _q(prefix: str, name: str) -> str:
@@ -345,108 +341,22 @@ def import_ssp(path) -> dict:
     ScenarioError for what is not supported (nested systems, system connectors, transformations
     on connections, non-FMU components).
     """
-
     ssp = Path(path)
     origin = str(ssp)
     try:
         z = zipfile.ZipFile(ssp)
     except (OSError, zipfile.BadZipFile) as exc:
         raise ScenarioError(origin, [f"not an SSP package ({exc})"]) from exc
+    problems: list[str] = []
     with z:
-        names = set(z.namelist())
-        if SSD_NAME not in names:
-            raise ScenarioError(origin, [f"no {SSD_NAME} in the package"])
-        try:
-            root = etree.fromstring(z.read(SSD_NAME))
-        except etree.XMLSyntaxError as exc:
-            raise ScenarioError(origin, [f"{SSD_NAME}: not valid XML ({exc})"]) from exc
-        problems: list[str] = []
-        if root.tag != _q("ssd", "SystemStructureDescription"):
-            raise ScenarioError(origin, [f"{SSD_NAME}: not an SSP 1.0 system structure description"])
-        system = root.find("ssd:System", NS)
-        if system is None:
-            raise ScenarioError(origin, [f"{SSD_NAME}: no ssd:System"])
-
-        extra = {}
-        for ann in root.iterfind("ssd:Annotations/ssc:Annotation", NS):
-            if ann.get("type") == ANNOTATION_TYPE:
-                node = ann.find("fr:Scenario", NS)
-                try:
-                    extra = json.loads(node.text or "{}") if node is not None else {}
-                except ValueError:
-                    problems.append(f"annotation {ANNOTATION_TYPE}: not valid JSON")
-
-        components, members = {}, {}
-        for el in system.iterfind("ssd:Elements/*", NS):
-            local = etree.QName(el).localname
-            name = el.get("name")
-            if local != "Component":
-                problems.append(f"element {name!r}: ssd:{local} is not supported (a flat system of FMU components only)")
-                continue
-            if el.get("type", "application/x-fmu-sharedlibrary") != "application/x-fmu-sharedlibrary":
-                problems.append(f"component {name!r}: type {el.get('type')!r} is not an FMU")
-                continue
-            src = el.get("source", "")
-            member = str(PurePosixPath(src.removeprefix("./")))
-            if "://" in src or src.startswith("/") or member not in names:
-                problems.append(f"component {name!r}: source {src!r} is not a file in the package")
-                continue
-            params = {}
-            bindings = list(el.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS))
-            for b in bindings:
-                if b.get("prefix"):
-                    problems.append(f"component {name!r}: parameter binding prefixes are not supported")
-                if b.get("source"):
-                    ssv = str(PurePosixPath(b.get("source").removeprefix("./")))
-                    if ssv not in names:
-                        problems.append(f"component {name!r}: parameter file {b.get('source')!r} is not in the package")
-                        continue
-                    sets = [etree.fromstring(z.read(ssv))]
-                else:
-                    sets = list(b.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS))
-                if not sets:
-                    continue
-                chosen = next((s for s in sets if s.get("name") == PARAMETER_SET), sets[0])
-                params.update(_parameter_set(chosen, origin, problems))
-            components[name] = {"member": member, "parameters": params}
-            members[name] = member
-
-        connections = []
-        for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
-            if c.get("startElement") is None or c.get("endElement") is None:
-                problems.append(f"connection to {c.get('endConnector')!r}: connectors of the system itself are not supported")
-                continue
-            if c.find("ssc:LinearTransformation", NS) is not None or c.find("ssc:MapTransformation", NS) is not None:
-                problems.append(f"connection {c.get('startElement')}.{c.get('startConnector')} -> "
-                                f"{c.get('endElement')}.{c.get('endConnector')}: transformations are not supported")
-                continue
-            src, dst = f"{c.get('startElement')}.{c.get('startConnector')}", f"{c.get('endElement')}.{c.get('endConnector')}"
-            if connections and connections[-1]["from"] == src:
-                connections[-1]["to"].append(dst)
-            else:
-                connections.append({"from": src, "to": [dst]})
-
-        experiment = {}
-        ex = root.find("ssd:DefaultExperiment", NS)
-        if ex is not None:
-            if ex.get("startTime") is not None:
-                experiment["start_time"] = float(ex.get("startTime"))
-            if ex.get("stopTime") is not None:
-                experiment["stop_time"] = float(ex.get("stopTime"))
-            for ann in ex.iterfind("ssd:Annotations/ssc:Annotation", NS):
-                if ann.get("type") == OSP_ANNOTATION_TYPE:
-                    fixed = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
-                    if fixed is not None and fixed.get("baseStepSize") is not None:
-                        experiment["step_size"] = float(fixed.get("baseStepSize"))
-        # without our annotation: what the SSP means in libcosim and ecos (docs/other-tools.md)
-        experiment["algorithm"] = extra.get("algorithm", "jacobi")
-        if "initialization" in extra or not extra:
-            experiment["initialization"] = extra.get("initialization", "simultaneous")
-
+        root, system = _ssd(z, origin)
+        extra = _annotation(root, problems)
+        components = _components(system, z, origin, problems)
+        connections = _connections(system, problems)
+        experiment = _experiment(root, extra)
         if problems:
             raise ScenarioError(origin, problems)
-        cache = _extract(ssp, sorted(set(members.values())))
-
+        cache = _extract(ssp, sorted({c["member"] for c in components.values()}))
     data = {"name": extra.get("name") or _safe_name(root.get("name") or ssp.stem),
             "description": extra.get("description", system.get("description", "")),
             "experiment": experiment, "components": {}}
@@ -464,6 +374,109 @@ def import_ssp(path) -> dict:
         if key in extra:
             data[key] = extra[key]
     return data
+
+
+def _ssd(z: zipfile.ZipFile, origin: str):
+    """(root, system) of the package's SystemStructure.ssd; ScenarioError if it is not one."""
+    if SSD_NAME not in z.namelist():
+        raise ScenarioError(origin, [f"no {SSD_NAME} in the package"])
+    try:
+        root = etree.fromstring(z.read(SSD_NAME))
+    except etree.XMLSyntaxError as exc:
+        raise ScenarioError(origin, [f"{SSD_NAME}: not valid XML ({exc})"]) from exc
+    if root.tag != _q("ssd", "SystemStructureDescription"):
+        raise ScenarioError(origin, [f"{SSD_NAME}: not an SSP 1.0 system structure description"])
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise ScenarioError(origin, [f"{SSD_NAME}: no ssd:System"])
+    return root, system
+
+
+def _annotation(root, problems: list) -> dict:
+    """What only flexrobot reads: the org.flexrobot.scenario annotation ({} without one)."""
+    for ann in root.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        if ann.get("type") == ANNOTATION_TYPE:
+            node = ann.find("fr:Scenario", NS)
+            try:
+                return json.loads(node.text or "{}") if node is not None else {}
+            except ValueError:
+                problems.append(f"annotation {ANNOTATION_TYPE}: not valid JSON")
+    return {}
+
+
+def _components(system, z: zipfile.ZipFile, origin: str, problems: list) -> dict:
+    """name -> {"member": FMU file in the package, "parameters": {...}} of every component."""
+    names = set(z.namelist())
+    out = {}
+    for el in system.iterfind("ssd:Elements/*", NS):
+        local, name = etree.QName(el).localname, el.get("name")
+        src = el.get("source", "")
+        member = str(PurePosixPath(src.removeprefix("./")))
+        if local != "Component":
+            problems.append(f"element {name!r}: ssd:{local} is not supported (a flat system of FMU components only)")
+        elif el.get("type", "application/x-fmu-sharedlibrary") != "application/x-fmu-sharedlibrary":
+            problems.append(f"component {name!r}: type {el.get('type')!r} is not an FMU")
+        elif "://" in src or src.startswith("/") or member not in names:
+            problems.append(f"component {name!r}: source {src!r} is not a file in the package")
+        else:
+            out[name] = {"member": member, "parameters": _bindings(el, name, z, origin, problems)}
+    return out
+
+
+def _bindings(el, name: str, z: zipfile.ZipFile, origin: str, problems: list) -> dict:
+    """The parameter values of a component's bindings (the set named ``default``, else the first)."""
+    params = {}
+    for b in el.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        if b.get("prefix"):
+            problems.append(f"component {name!r}: parameter binding prefixes are not supported")
+        if b.get("source"):
+            ssv = str(PurePosixPath(b.get("source").removeprefix("./")))
+            if ssv not in z.namelist():
+                problems.append(f"component {name!r}: parameter file {b.get('source')!r} is not in the package")
+                continue
+            sets = [etree.fromstring(z.read(ssv))]
+        else:
+            sets = list(b.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS))
+        if sets:
+            chosen = next((s for s in sets if s.get("name") == PARAMETER_SET), sets[0])
+            params.update(_parameter_set(chosen, origin, problems))
+    return params
+
+
+def _connections(system, problems: list) -> list[dict]:
+    """[{"from": "a.x", "to": ["b.u", ...]}] of the system's connections, in order."""
+    out = []
+    for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
+        src = f"{c.get('startElement')}.{c.get('startConnector')}"
+        dst = f"{c.get('endElement')}.{c.get('endConnector')}"
+        if c.get("startElement") is None or c.get("endElement") is None:
+            problems.append(f"connection to {c.get('endConnector')!r}: connectors of the system itself are not supported")
+        elif c.find("ssc:LinearTransformation", NS) is not None or c.find("ssc:MapTransformation", NS) is not None:
+            problems.append(f"connection {src} -> {dst}: transformations are not supported")
+        elif out and out[-1]["from"] == src:
+            out[-1]["to"].append(dst)
+        else:
+            out.append({"from": src, "to": [dst]})
+    return out
+
+
+def _experiment(root, extra: dict) -> dict:
+    """The [experiment] table: the default experiment, libcosim's step, our algorithm."""
+    experiment = {}
+    ex = root.find("ssd:DefaultExperiment", NS)
+    if ex is not None:
+        for attr, key in (("startTime", "start_time"), ("stopTime", "stop_time")):
+            if ex.get(attr) is not None:
+                experiment[key] = float(ex.get(attr))
+        for ann in ex.iterfind("ssd:Annotations/ssc:Annotation", NS):
+            fixed = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", NS) if ann.get("type") == OSP_ANNOTATION_TYPE else None
+            if fixed is not None and fixed.get("baseStepSize") is not None:
+                experiment["step_size"] = float(fixed.get("baseStepSize"))
+    # without our annotation: what the SSP means in libcosim and ecos (docs/other-tools.md)
+    experiment["algorithm"] = extra.get("algorithm", "jacobi")
+    if "initialization" in extra or not extra:
+        experiment["initialization"] = extra.get("initialization", "simultaneous")
+    return experiment
 
 
 def _item_names(params: dict, mid: str | None, fmu_path: Path) -> dict:
