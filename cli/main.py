@@ -39,6 +39,10 @@ def parse_value(text: str):
         return text
 
 
+def _tell(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
 def _build(args) -> int:
     from ..cosim.build import build_fmus
 
@@ -95,7 +99,7 @@ def _run(args) -> int:
     out = args.out or default_results_dir(scenario.name, overrides, args.engine)
     summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
                            fmu_dir=args.fmu_dir, checks=not args.no_checks,
-                           progress=not args.quiet and sys.stderr.isatty())
+                           progress=not args.quiet and sys.stderr.isatty(), notify=_tell)
     status = "completed" if summary["completed"] else f"stopped: {summary['stop_reason']}"
     print(f"{summary['scenario']}: {status} (t = {summary['t_end']:g} s, {summary['steps']} steps, "
           f"{summary['wall_time_s']:.2f} s wall, engine {summary['engine']})")

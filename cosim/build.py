@@ -14,6 +14,7 @@ import io
 import json
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from ..contract import BUILTINS, BuildError
@@ -93,9 +94,16 @@ def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:
             and all((out / f"{mid}.fmu").is_file() for mid in BUILTINS))
 
 
-def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
-    """The FMUs in out_dir, built first where missing or stale."""
+def ensure_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Path]:
+    """The FMUs in out_dir, built first where missing or stale (``notify(message)`` is told
+    before and after a build)."""
     out = Path(out_dir)
-    if not fmus_up_to_date(out):
-        return build_fmus(out)
-    return {mid: out / f"{mid}.fmu" for mid in BUILTINS}
+    if fmus_up_to_date(out):
+        return {mid: out / f"{mid}.fmu" for mid in BUILTINS}
+    if notify:
+        notify(f"building the FMUs in {out} (missing, or built from other code) ...")
+    start = time.perf_counter()
+    built = build_fmus(out)
+    if notify:
+        notify(f"built {len(built)} FMUs in {time.perf_counter() - start:.1f} s")
+    return built

@@ -10,10 +10,13 @@ overrides.
 from __future__ import annotations
 
 import platform
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
 
+from ..contract import unit_class
 from .components import make_components
 from .master import Master, coupling_report
 from .results import (evaluate_checks, metric_signals, metrics, prepare_output_dir, run_passed,
@@ -23,18 +26,20 @@ from .scenario import Scenario, load_scenario
 
 def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str | None = None,
                  engine: str = "fmpy", fmu_dir: Path | str | None = None, progress: bool = False,
-                 plots: bool = True, checks: bool = True) -> dict:
+                 plots: bool = True, checks: bool = True, notify=None) -> dict:
     """Run a scenario with parameter overrides (``{"slow.Qs_ddelta": 1.0}``) and return its
     summary; with ``out_dir``, also write results.csv, summary.json and the plots there (the
     folder is checked for writing before the run).
 
     Raises ScenarioError for an invalid scenario, override, engine or output folder; a failing
     component or a diverging simulation is not an exception: the summary says so. ``checks =
-    False`` leaves the scenario's [[checks]] out.
+    False`` leaves the scenario's [[checks]] out. ``notify(message)``, if given, is told what
+    takes long before the run: building the FMUs, compiling the physics kernels.
     """
     scenario = load_scenario(source, overrides)
     out = prepare_output_dir(out_dir, scenario.source) if out_dir is not None else None
-    comps = make_components(scenario, engine, fmu_dir)
+    comps = make_components(scenario, engine, fmu_dir, notify)
+    warm_up(scenario, notify)
     refs = metric_signals(scenario)
     record = scenario.record + [r for r in refs.values() if r not in scenario.record]
     bar = _progress_bar(scenario.n_steps) if progress else None
@@ -52,6 +57,33 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     if out is not None:
         summary["files"] = _write(out, scenario, result, summary, plots)
     return summary
+
+
+def warm_up(scenario: Scenario, notify=None, after: float = 1.0) -> None:
+    """Compile the kernels of the built-in units the scenario uses (numba, cached on disk: long
+    only on a first run) by one step of each with its defaults; the FMUs of a Python host share
+    them. ``notify`` hears of it when it takes longer than ``after`` seconds."""
+    mids = sorted({s.fmu for s in scenario.components.values() if s.builtin})
+    if not mids:
+        return
+    start, told = time.perf_counter(), []
+
+    def tell():
+        told.append(True)
+        notify("compiling the physics kernels (first run only) ...")
+
+    timer = threading.Timer(after, tell) if notify else None
+    if timer:
+        timer.start()
+    for mid in mids:
+        unit = unit_class(mid)()
+        unit.initialize(0.0)
+        unit.do_step(0.0, scenario.step_size)
+    if timer:
+        timer.cancel()
+        timer.join()
+        if told:
+            notify(f"compiled in {time.perf_counter() - start:.1f} s")
 
 
 def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_checks) -> dict:

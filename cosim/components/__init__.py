@@ -26,10 +26,11 @@ def __getattr__(name):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def make_components(scenario, engine: str = "fmpy", fmu_dir: Path | str | None = None) -> dict:
+def make_components(scenario, engine: str = "fmpy", fmu_dir: Path | str | None = None,
+                    notify=None) -> dict:
     """name -> component of every instance of the scenario, on the given engine: ``"fmpy"`` (the
-    FMUs; the built-in ones are built first where missing or stale) or ``"direct"`` (the built-in
-    units in this process)."""
+    FMUs; the built-in ones are built first where missing or stale, ``notify(message)`` told) or
+    ``"direct"`` (the built-in units in this process)."""
     if engine not in ENGINES:
         raise ScenarioError(scenario.source, [f"engine: unknown engine {engine!r} (one of {', '.join(ENGINES)})"])
     if engine == "direct":
@@ -46,6 +47,6 @@ def make_components(scenario, engine: str = "fmpy", fmu_dir: Path | str | None =
     if any(s.builtin for s in scenario.components.values()):
         from ..build import DEFAULT_OUT, ensure_fmus
 
-        built = ensure_fmus(fmu_dir or DEFAULT_OUT)
+        built = ensure_fmus(fmu_dir or DEFAULT_OUT, notify)
     return {name: FMUComponent(name, built[spec.fmu] if spec.builtin else spec.fmu)
             for name, spec in scenario.components.items()}

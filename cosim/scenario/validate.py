@@ -285,8 +285,8 @@ def output(spec: dict, h: float, n_steps: float, ctx: Context) -> tuple[list, in
         record += [f"{inst}.{m}" for m in matched if f"{inst}.{m}" not in record]
     if "variables" not in spec:
         record = [f"{inst}.{n}" for inst in ctx.variables for n in _outputs(ctx, inst)]
-    rows = n_steps / round(every) + 1 if math.isfinite(n_steps) else math.inf
-    if rows * max(1, len(record)) > MAX_RECORDED:
+    rows = n_steps / round(every) + 1
+    if n_steps <= MAX_STEPS and rows * max(1, len(record)) > MAX_RECORDED:  # else the steps are reported
         ctx.add("output.interval", f"{rows:.3g} rows of {len(record)} variables is {rows * len(record):.3g} "
                                    f"values; at most {MAX_RECORDED:.0e} are kept (record less often or fewer variables)")
     return record, int(round(every))
