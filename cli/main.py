@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from importlib.metadata import version
 from pathlib import Path
 
-from ..contract import FlexrobotError, UsageError, UserError
+from ..contract import FlexrobotError, FlexrobotWarning, UsageError, UserError
 
 EXIT_CODES = """exit codes: 0 done (and the scenario's checks passed); 1 a check failed, a run stopped
 or an internal error (--debug shows its traceback); 2 a mistake in the input (one 'error:' line
@@ -63,17 +64,11 @@ def _check(args) -> int:
 
 
 def _export(args) -> int:
-    import warnings
-
     from ..cosim.scenario.ssp import export_ssp
 
     if args.ssp.suffix.lower() != ".ssp":
         raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # printed below, one line each
-        found = export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir)
-    for w in found:
-        print(f"warning: {w}", file=sys.stderr)
+    export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir)
     print(f"wrote {args.ssp}")
     return 0
 
@@ -167,6 +162,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _warning_line(show):
+    """warnings.showwarning that prints flexrobot's warnings as one ``warning:`` line each."""
+    def line(message, category, filename, lineno, file=None, text=None):
+        if issubclass(category, FlexrobotWarning):
+            print(f"warning: {message}", file=sys.stderr)
+        else:
+            show(message, category, filename, lineno, file, text)
+    return line
+
+
 def _report(exc: BaseException, debug: bool) -> int:
     """The error lines and exit status of an exception that ended a command."""
     if isinstance(exc, UserError):
@@ -189,7 +194,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FlexrobotWarning)
+            warnings.showwarning = _warning_line(warnings.showwarning)
+            return args.func(args)
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

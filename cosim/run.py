@@ -44,7 +44,8 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     record = scenario.record + [r for r in refs.values() if r not in scenario.record]
     bar = _progress_bar(scenario.n_steps) if progress else None
     master = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
-                    initialization=scenario.initialization, record=record,
+                    initialization=scenario.initialization, iterations=scenario.iterations,
+                    tolerance=scenario.tolerance, record=record,
                     record_every=scenario.record_every, events=scenario.events,
                     progress=bar.update_to if bar else None)
     try:
@@ -108,14 +109,21 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
         "metrics": metrics(times, sig, bound),
         "checks": checks,
         "passed": run_passed(result, checks, scenario),
-        "coupling": coupling_report(master.components, scenario.connections, scenario.algorithm,
-                                    scenario.order),
+        "coupling": _coupling(master, scenario, result),
         "experiment": {"start_time": scenario.start_time, "stop_time": scenario.stop_time,
                        "step_size": scenario.step_size, "algorithm": scenario.algorithm,
                        "initialization": scenario.initialization,
                        "output_interval": scenario.step_size * scenario.record_every},
         "host": {"python": platform.python_version(), "machine": platform.machine()},
     }
+
+
+def _coupling(master, scenario: Scenario, result) -> dict:
+    """The order and delays of the connections, and the iterations used (iterative coupling)."""
+    report = coupling_report(master.components, scenario.connections, scenario.algorithm, scenario.order)
+    if result.iterations is not None:
+        report["iterations"] = result.iterations
+    return report
 
 
 def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool) -> list[str]:

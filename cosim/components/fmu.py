@@ -262,6 +262,16 @@ class FMUComponent:
         self._alive("doStep")
         self._status("doStep", self._raw_step(self.fmu.component, t, h, fmi2.fmi2True))
 
+    def get_state(self):
+        return self._call("getFMUstate", self.fmu.getFMUstate)
+
+    def set_state(self, state) -> None:
+        self._call("setFMUstate", self.fmu.setFMUstate, state)
+
+    def free_state(self, state) -> None:
+        if self.fmu is not None and not self._dead:
+            self._call("freeFMUstate", self.fmu.freeFMUstate, state)
+
     def terminate(self) -> None:
         fmu, self.fmu = self.fmu, None
         if fmu is not None and not self._dead:

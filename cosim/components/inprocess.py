@@ -21,6 +21,7 @@ class UnitComponent:
         self.unit_class = unit_class(model_identifier)
         self.variables = catalogue(model_identifier)
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values())
+        self.can_get_state = True
         self.unit = None
         self._t0 = 0.0
         self._initializing = False
@@ -84,6 +85,15 @@ class UnitComponent:
                 unit[n] = v
         except UnitError as exc:
             raise ComponentError(self.name, unit.time, str(exc)) from exc
+
+    def get_state(self):
+        return self.unit.get_state()
+
+    def set_state(self, state) -> None:
+        self.unit.set_state(state)
+
+    def free_state(self, state) -> None:
+        pass
 
     def terminate(self) -> None:
         pass

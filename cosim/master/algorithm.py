@@ -13,6 +13,13 @@ String connections are copied one by one. Gauss-Seidel steps the components in t
 first, then steps every component, then reads every output. After every step the bus is checked
 for non-finite values; the first component in the order with one is the one that failed.
 
+Iterative coupling. With ``iterations`` N > 1 every macro step is repeated, each time from the
+state at t_k (components must get and set their FMU state), on the outputs the previous repetition
+reached at t_k+1, until the coupled outputs change by at most ``tolerance`` relative to
+max(1, |value|) between two repetitions, or N repetitions were made (as MasterSim's iterating
+Gauss-Seidel and Jacobi do). It converges to the implicit coupling: every input held over the step
+at the value its source reaches at the end of it. The repetitions used are counted.
+
 Initialization. ``"sequential"`` (default): components leave initialization mode one by one in
 initialization order, each with its inputs set from the outputs of those already initialized, so
 the values at t0 are consistent. ``"simultaneous"``: what libcosim's and ecos' fixed-step masters
@@ -26,13 +33,14 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from ...contract import ComponentError, CosimError
-from .coupling import ALGORITHMS, Connection, initialization_order, plan_order
+from ...contract import ComponentError, CosimError, FlexrobotWarning
+from .coupling import ALGORITHMS, Connection, initialization_order, loop_warning, plan_order
 from .observers import Events, Observer, Progress, Recorder, Recording
 
 INITIALIZATIONS = ("sequential", "simultaneous")
@@ -57,6 +65,11 @@ class Component(Protocol):
     def get(self, names: list) -> list: ...
     def set(self, names: list, values: list) -> None: ...
     def terminate(self) -> None: ...
+    # for iterative coupling only:
+    can_get_state: bool
+    def get_state(self): ...
+    def set_state(self, state) -> None: ...
+    def free_state(self, state) -> None: ...
 
 
 @dataclass
@@ -68,6 +81,7 @@ class RunResult:
     steps: int = 0
     wall_time_s: float = 0.0
     recording: Recording | None = None  #: what the master's own Recorder kept (``record=``)
+    iterations: dict | None = None  #: iterative coupling: repetitions per step, convergence
 
     @property
     def columns(self) -> list[str]:
@@ -105,23 +119,35 @@ class _Port:
 class Master:
     """Fixed-step co-simulation of ``components`` (name -> Component) over ``connections``.
 
-    ``order``: the Gauss-Seidel order (default: :func:`.coupling.plan_order`). ``observers``:
+    ``order``: the Gauss-Seidel order (default: :func:`.coupling.plan_order`). ``iterations``,
+    ``tolerance``: iterative coupling (the module docstring). ``observers``:
     :class:`.observers.Observer` instances. Shorthands for the usual observers: ``record`` (names
     "<component>.<variable>", every ``record_every`` steps; the result's ``recording``),
     ``events`` ((step index, component, variable, value)) and ``progress`` (a callback).
     """
 
     def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",
-                 order=None, initialization="sequential", observers=(), record=(), record_every=1,
-                 events=(), progress=None):
+                 order=None, initialization="sequential", iterations=1, tolerance=1e-8, observers=(),
+                 record=(), record_every=1, events=(), progress=None):
         if algorithm not in ALGORITHMS:
             raise CosimError(f"unknown algorithm {algorithm!r} ({' or '.join(ALGORITHMS)})")
         if initialization not in INITIALIZATIONS:
             raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
+        if int(iterations) != iterations or iterations < 1 or not tolerance > 0:
+            raise CosimError(f"iterations = {iterations!r} must be a whole number >= 1 and "
+                             f"tolerance = {tolerance!r} positive")
+        if iterations > 1:
+            unable = [n for n, c in components.items() if not getattr(c, "can_get_state", False)]
+            if unable:
+                raise CosimError(f"iterative coupling repeats steps from a saved state, which "
+                                 f"{', '.join(unable)} cannot get and set (canGetAndSetFMUstate)")
         self.components, self.connections = components, list(connections)
         self.algorithm, self.initialization = algorithm, initialization
+        self.iterations, self.tolerance = int(iterations), float(tolerance)
         self.plan = plan_order(components, self.connections, order)
         self.order = self.plan.order
+        if algorithm == "gauss-seidel" and self.plan.broken and order is None:
+            warnings.warn(loop_warning(self.plan.broken), FlexrobotWarning, stacklevel=2)
         self.init_order = initialization_order(components, self.connections, self.order)
         self.observers: list[Observer] = list(observers)
         self.recorder = Recorder(record, record_every) if record else None
@@ -219,6 +245,30 @@ class Master:
 
     def step(self, t: float, h: float) -> None:
         """One macro step from t: every component advanced to t + h, the bus updated."""
+        if self.iterations == 1:
+            self._step_once(t, h)
+            return
+        saved = [(port.comp, port.comp.get_state()) for port in self._sequence]
+        previous = self.bus.copy()
+        try:
+            for used in range(1, self.iterations + 1):
+                if used > 1:
+                    for comp, state in saved:
+                        comp.set_state(state)
+                self._step_once(t, h)
+                change = np.abs(self.bus - previous) / np.maximum(1.0, np.abs(self.bus))
+                if used > 1 and (change.size == 0 or change.max() <= self.tolerance):
+                    break
+                previous[:] = self.bus
+            else:
+                self._stats["not_converged"] += 1
+        finally:
+            for comp, state in saved:
+                comp.free_state(state)
+        self._stats["repetitions"] += used
+        self._stats["largest"] = max(self._stats["largest"], used)
+
+    def _step_once(self, t: float, h: float) -> None:
         if self.algorithm == "jacobi":
             for port in self._sequence:
                 self._push(port)
@@ -236,6 +286,7 @@ class Master:
     def run(self, t0: float, t_end: float, h: float, start_values: dict) -> RunResult:
         self.n_steps = n_steps = int(round((t_end - t0) / h))
         result = RunResult(t_end=t0, recording=self.recorder.recording if self.recorder else None)
+        self._stats = {"repetitions": 0, "largest": 0, "not_converged": 0}
         wall = _time.perf_counter()
         t, phase = t0, "setup"
         observers = self.observers
@@ -270,6 +321,11 @@ class Master:
                 except Exception:  # noqa: BLE001 - a failed component must not hide the result
                     pass
             result.wall_time_s = _time.perf_counter() - wall
+            if self.iterations > 1:
+                st = self._stats
+                result.iterations = {"limit": self.iterations, "tolerance": self.tolerance,
+                                     "mean": st["repetitions"] / max(1, result.steps),
+                                     "largest": st["largest"], "steps_not_converged": st["not_converged"]}
             for obs in observers:
                 obs.finished(self, result)
         return result

@@ -84,6 +84,13 @@ def plan_order(components: dict, connections: list[Connection], order=None) -> S
     return StepPlan(out + [n for n, c in components.items() if not c.is_sampler], broken)
 
 
+def loop_warning(broken: list[Connection]) -> str:
+    """The warning for the connections that break algebraic loops under Gauss-Seidel."""
+    return (f"algebraic loop between components with direct feedthrough: Gauss-Seidel breaks it at "
+            f"{', '.join(map(str, broken))} (delay 1 step; give [experiment] order, or use "
+            f"algorithm = 'jacobi' or iterations)")
+
+
 def check_order(components: dict, order) -> None:
     """CosimError unless ``order`` names every component exactly once."""
     unknown = [n for n in order if n not in components]
