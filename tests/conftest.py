@@ -1,6 +1,7 @@
 """Shared fixtures: the FMUs are built once per test session from the installed code."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -8,6 +9,8 @@ from pathlib import Path
 import pytest
 
 WORKER = Path(__file__).with_name("fmu_worker.py")
+TOYS_DIR = Path(__file__).with_name("toy_fmus")
+TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")
 
 
 @pytest.fixture(scope="session")
@@ -34,3 +37,18 @@ def run_worker(fmu_dir, tmp_path_factory):
         return cache[probe]
 
     return run
+
+
+@pytest.fixture(scope="session")
+def toys(tmp_path_factory):
+    """name -> built FMU path. Built in a fresh process: pythonfmu's builder imports the entry
+    scripts and leaves their folder on sys.path, which must not happen in the process that
+    instantiates them."""
+    dest = tmp_path_factory.mktemp("toy_fmus")
+    proc = subprocess.run([sys.executable, str(TOYS_DIR / "build_toys.py"), str(dest)],
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert proc.returncode == 0, f"building the toy FMUs failed:\n{proc.stdout}\n{proc.stderr}"
+    paths = {name: dest / f"{name}.fmu" for name in TOYS}
+    assert all(p.is_file() for p in paths.values())
+    return paths

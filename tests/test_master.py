@@ -14,10 +14,6 @@ Samplers are recognised from the model description alone (Outputs dependencies).
 """
 
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,7 +22,6 @@ from fmpy import read_model_description
 from flexrobot.cosim.master import Connection, Master, coupling_report, step_order
 from flexrobot.cosim import FMUComponent
 
-TOYS_DIR = Path(__file__).with_name("toy_fmus")
 SAMPLERS = {"Spring": True, "Copy": True, "Mass": False, "Integrator": False, "Stepper": False}
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -37,21 +32,6 @@ K = M * W * W
 T_END = 1.3  # not a multiple of the period: position and velocity errors both count
 H0 = 1e-3
 HS = [H0 / 2 ** i for i in range(4)]
-
-
-@pytest.fixture(scope="session")
-def toys(tmp_path_factory):
-    """name -> built FMU path. Built in a fresh process: pythonfmu's builder imports the entry
-    scripts and leaves their folder on sys.path, which must not happen in the process that
-    instantiates them."""
-    dest = tmp_path_factory.mktemp("toy_fmus")
-    proc = subprocess.run([sys.executable, str(TOYS_DIR / "build_toys.py"), str(dest)],
-                          capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
-    assert proc.returncode == 0, f"building the toy FMUs failed:\n{proc.stdout}\n{proc.stderr}"
-    paths = {name: dest / f"{name}.fmu" for name in SAMPLERS}
-    assert all(p.is_file() for p in paths.values())
-    return paths
 
 
 def make(toys, **names):

@@ -115,6 +115,8 @@ def _number(text):
 def _start(v):
     if v.start is None:
         return None
+    if v.type == "Boolean":
+        return str(v.start).strip().lower() in ("true", "1")
     try:
         return {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda x: x)(v.start)
     except (TypeError, ValueError):

@@ -12,7 +12,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 BASE = HERE / "flexrobot_toy_base.py"
 TOYS = {name: HERE / f"flexrobot_toy_{name.lower()}.py"
-        for name in ("Mass", "Spring", "Integrator", "Stepper", "Copy")}
+        for name in ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")}
+#: toys that save and restore their state (the others keep pythonfmu's default: they cannot)
+WITH_STATE = ("Oscillator", "Affine", "Plant", "Typed")
 
 
 def build(dest: Path) -> dict:
@@ -22,7 +24,8 @@ def build(dest: Path) -> dict:
     out = {}
     for name, script in TOYS.items():
         with contextlib.redirect_stdout(io.StringIO()):
-            out[name] = Path(FmuBuilder.build_FMU(script, dest=dest / f"{name}.fmu", project_files=[BASE]))
+            out[name] = Path(FmuBuilder.build_FMU(script, dest=dest / f"{name}.fmu", project_files=[BASE],
+                                                  canGetAndSetFMUstate=name in WITH_STATE))
     return out
 
 
