@@ -4,6 +4,7 @@ Each FMU bundles ``flexrobot.plant``, ``flexrobot.controllers`` and ``flexrobot.
 ``resources/flexrobot/`` (byte-identical in the three FMUs of one build, checked at run time by
 a code hash) and a generated entry script with a unique module name ``flexrobot_fmu_<id>``.
 ``build-info.json`` beside the FMUs records the code hash, so that stale FMUs are rebuilt.
+Each FMU then gets the native loader (cosim/native), where a C compiler is found.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from ..fmus import FMU_UNITS
 from ..fmus.adapter import BUNDLED_PACKAGES, code_hash, imported_code
+from .native import add_native_loader
 
 DEFAULT_OUT = Path("build/fmus")
 INFO_FILE = "build-info.json"
@@ -80,6 +82,7 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
             except Exception as exc:  # pythonfmu raises bare exceptions
                 raise BuildError(f"building {mid}.fmu failed: {exc}") from exc
             built[mid] = Path(path)
+    add_native_loader(built.values())  # so that they run in native hosts too (cosim/native)
     (out / INFO_FILE).write_text(json.dumps({"code_hash": digest, "fmus": sorted(built)}, indent=2))
     return built
 

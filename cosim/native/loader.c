@@ -1,0 +1,352 @@
+/* The binary of a flexrobot FMU, binaries/linux64/<modelIdentifier>.so: a loader in front of
+ * pythonfmu's binary, which `flexrobot build` keeps beside it as <modelIdentifier>.pythonfmu.so.
+ *
+ * pythonfmu's binary runs only in a process that already runs Python: it does not link
+ * libpython, and where no interpreter runs it starts whichever python3 is first on PATH. So, in
+ * a native host, before the first instantiation this loader
+ *   - loads the libpython of the Python recorded at build time (or of FLEXROBOT_PYTHON) with
+ *     RTLD_GLOBAL: extension modules (numpy, ctypes) look the C API up in the global scope;
+ *   - starts the interpreter as that environment's own python executable would start, isolated
+ *     from the host's environment variables and signals;
+ *   - then loads pythonfmu's binary, whose Py* symbols now resolve, and forwards every call.
+ * When the host runs Python already (fmpy, libcosimpy, ecospy) it only forwards.
+ *
+ * It also turns what pythonfmu 0.7.0 crashes on into a NULL instance and a logged reason (a wrong
+ * resource location, no usable Python), and removes its write-after-free at exit (exit_cleanly).
+ */
+#define _GNU_SOURCE
+#include <ctype.h>
+#include <dlfcn.h>
+#include <errno.h>
+#include <limits.h>
+#include <spawn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "fmi2Functions.h"
+
+extern char **environ;
+
+#define HINT "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
+
+#define FORWARDED(X) X(SetDebugLogging) X(FreeInstance) X(SetupExperiment) \
+    X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal) \
+    X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) X(SetBoolean) X(SetString) \
+    X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize) X(SerializeFMUstate) \
+    X(DeSerializeFMUstate) X(GetDirectionalDerivative) X(SetRealInputDerivatives) \
+    X(GetRealOutputDerivatives) X(DoStep) X(CancelStep) X(GetStatus) X(GetRealStatus) \
+    X(GetIntegerStatus) X(GetBooleanStatus) X(GetStringStatus) X(Instantiate)
+
+static struct {
+#define FIELD(name) fmi2##name##TYPE *name;
+    FORWARDED(FIELD)
+#undef FIELD
+} real;  /* real.Instantiate is set last: it says pythonfmu's binary is ready */
+
+/* The Python this loader started, for the hint when pythonfmu then fails to instantiate. */
+static char started[PATH_MAX + 64];
+/* A failed start leaves the interpreter half made: it is reported again, never retried. */
+static char failure[2 * PATH_MAX + 512];
+
+/* PEP 587's PyStatus, unchanged since Python 3.8. */
+typedef struct { int type; const char *func, *err_msg; int exitcode; } PyStatus;
+
+struct python { char executable[PATH_MAX], libpython[PATH_MAX], version[32], origin[PATH_MAX + 32]; };
+
+static void report(const fmi2CallbackFunctions *f, fmi2String name, const char *text) {
+    if (f && f->logger) f->logger(f->componentEnvironment, name, fmi2Error, "logStatusError", "%s", text);
+    else fprintf(stderr, "%s: %s\n", name ? name : "FMU", text);
+}
+
+/* "key=value" lines (the build's record, or describe.py's output) */
+static void field(const char *text, const char *key, char *out, size_t size) {
+    size_t n = strlen(key);
+    const char *line = text;
+    out[0] = '\0';
+    while (strncmp(line, key, n) != 0 || line[n] != '=') {
+        if (!(line = strchr(line, '\n'))) return;
+        line++;
+    }
+    snprintf(out, size, "%.*s", (int)strcspn(line + n + 1, "\n"), line + n + 1);
+}
+
+static void parse(const char *text, struct python *py) {
+    field(text, "executable", py->executable, sizeof py->executable);
+    field(text, "libpython", py->libpython, sizeof py->libpython);
+    field(text, "version", py->version, sizeof py->version);
+}
+
+/* FLEXROBOT_PYTHON: ask that interpreter what the build asked its own (describe.py). */
+static int describe(const char *exe, const char *resources, char *out, size_t size, char *why, size_t n) {
+    char script[PATH_MAX + 64];
+    char *argv[] = {(char *)exe, "-I", script, NULL};
+    int pipe_fd[2];
+    pid_t pid;
+    posix_spawn_file_actions_t actions;
+    size_t len = 0;
+    ssize_t got;
+
+    snprintf(script, sizeof script, "%s/flexrobot-native/describe.py", resources);
+    if (pipe(pipe_fd) != 0) {
+        snprintf(why, n, "FLEXROBOT_PYTHON=%s: cannot run it (%s)", exe, strerror(errno));
+        return -1;
+    }
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, pipe_fd[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, pipe_fd[0]);
+    int err = posix_spawn(&pid, exe, &actions, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(pipe_fd[1]);
+    while (!err && len + 1 < size && (got = read(pipe_fd[0], out + len, size - 1 - len)) > 0) len += got;
+    out[len] = '\0';
+    close(pipe_fd[0]);
+    if (err) {
+        snprintf(why, n, "FLEXROBOT_PYTHON=%s: cannot run it (%s)", exe, strerror(err));
+        return -1;
+    }
+    waitpid(pid, NULL, 0);
+    if (!strstr(out, "executable=")) {
+        snprintf(why, n, "FLEXROBOT_PYTHON=%s is not a Python 3.8 or newer", exe);
+        return -1;
+    }
+    return 0;
+}
+
+static int find_python(const char *resources, struct python *py, char *why, size_t n) {
+    char text[4 * PATH_MAX], path[PATH_MAX + 64];
+    const char *chosen = getenv("FLEXROBOT_PYTHON");
+    struct stat st;
+
+    if (chosen && *chosen) {
+        if (describe(chosen, resources, text, sizeof text, why, n)) return -1;
+        snprintf(py->origin, sizeof py->origin, "FLEXROBOT_PYTHON=%s", chosen);
+    } else {
+        snprintf(path, sizeof path, "%s/flexrobot-native/python.txt", resources);
+        FILE *f = fopen(path, "r");
+        size_t len = f ? fread(text, 1, sizeof text - 1, f) : 0;
+        if (f) fclose(f);
+        text[len] = '\0';
+        snprintf(py->origin, sizeof py->origin, "the Python this FMU was built with");
+    }
+    parse(text, py);
+    if (!py->executable[0] || access(py->executable, X_OK) != 0) {
+        snprintf(why, n, "cannot start Python: %s (%s) is missing; %s", py->origin,
+                 py->executable[0] ? py->executable : "not recorded", HINT);
+        return -1;
+    }
+    if (!py->libpython[0]) {
+        snprintf(why, n, "cannot start Python: %s (%s) has no shared libpython; %s", py->origin,
+                 py->executable, HINT);
+        return -1;
+    }
+    if (stat(py->libpython, &st) != 0) {
+        snprintf(why, n, "cannot start Python: the libpython of %s (%s) is missing; %s", py->origin,
+                 py->libpython, HINT);
+        return -1;
+    }
+    return 0;
+}
+
+/* Start the interpreter as py->executable would start (its environment's prefix and
+ * site-packages follow from where it lives, pyvenv.cfg included), with PyConfig. */
+static int start_python(void *lib, const struct python *py, char *why, size_t n) {
+    /* PyConfig's layout differs between Python versions: a buffer larger than any of them (424
+     * bytes in 3.11), only ever passed to the C API, keeps this loader version-independent. */
+    static union { char bytes[16384]; long double align; } config;
+    void (*init_isolated)(void *) = dlsym(lib, "PyConfig_InitIsolatedConfig");
+    PyStatus (*set_argv)(void *, ssize_t, char *const *) = dlsym(lib, "PyConfig_SetBytesArgv");
+    PyStatus (*initialize)(const void *) = dlsym(lib, "Py_InitializeFromConfig");
+    int (*failed)(PyStatus) = dlsym(lib, "PyStatus_Exception");
+    void (*clear)(void *) = dlsym(lib, "PyConfig_Clear");
+    void *(*save_thread)(void) = dlsym(lib, "PyEval_SaveThread");
+    char *argv[] = {(char *)py->executable, NULL};
+
+    if (!init_isolated || !set_argv || !initialize || !failed || !clear || !save_thread) {
+        snprintf(why, n, "cannot start Python: %s is not Python 3.8 or newer", py->libpython);
+        return -1;
+    }
+    init_isolated(&config);
+    PyStatus status = set_argv(&config, 1, argv);  /* argv[0] becomes the program name */
+    if (!failed(status)) status = initialize(&config);
+    clear(&config);
+    if (failed(status)) {
+        snprintf(why, n, "Python %s did not start (%s: %s); %s", py->executable,
+                 status.func ? status.func : "?", status.err_msg ? status.err_msg : "exit", HINT);
+        return -1;
+    }
+    save_thread();  /* pythonfmu takes the GIL with PyGILState_Ensure on whichever thread calls */
+    snprintf(started, sizeof started, "%s (%s)", py->executable, py->origin);
+    return 0;
+}
+
+static int ensure_python(const char *resources, char *why, size_t n) {
+    int (*running)(void) = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    struct python py;
+
+    if (running && running()) return 0;  /* a Python host, or another flexrobot FMU started it */
+    if (find_python(resources, &py, why, n)) return -1;
+    if (running) {  /* a libpython is in the process already (LD_PRELOAD): a second one would clash */
+        const char *(*version)(void) = dlsym(RTLD_DEFAULT, "Py_GetVersion");
+        size_t len = strlen(py.version);
+        const char *v = version();
+        if (strncmp(v, py.version, len) != 0 || (v[len] >= '0' && v[len] <= '9')) {
+            snprintf(why, n, "cannot start Python: this process has Python %.*s loaded, %s is Python "
+                     "%s; load no libpython before the FMU, or %s", (int)strcspn(v, " "), v, py.origin,
+                     py.version, HINT);
+            return -1;
+        }
+        return start_python(RTLD_DEFAULT, &py, why, n);
+    }
+    void *lib = dlopen(py.libpython, RTLD_NOW | RTLD_GLOBAL);
+    if (!lib) {
+        snprintf(why, n, "cannot start Python: %s; %s", dlerror(), HINT);
+        return -1;
+    }
+    return start_python(lib, &py, why, n);
+}
+
+/* pythonfmu 0.7.0 releases its interpreter state (a global std::shared_ptr) from an ELF
+ * destructor. Its binary is never unloaded before exit (it defines STB_GNU_UNIQUE symbols, which
+ * make glibc keep it), and at exit the C++ runtime destroys that shared_ptr first, so the
+ * destructor then decrements a count inside the freed block: glibc's free lists are corrupted
+ * ("corrupted double-linked list", "free(): corrupted unsorted chunks" at exit, now and then).
+ * Its own finalizePythonInterpreter, registered after its static objects (so run before them),
+ * releases the state while it is alive and leaves nothing for the destructor to do. This
+ * library is linked with -z nodelete, so the handler stays until exit. */
+static int load_pythonfmu(char *why, size_t n) {
+    Dl_info self;
+    char path[PATH_MAX];
+
+    if (!dladdr((void *)fmi2Instantiate, &self) || strlen(self.dli_fname) < 3) {
+        snprintf(why, n, "cannot locate the FMU's binaries folder");
+        return -1;
+    }
+    snprintf(path, sizeof path, "%.*s.pythonfmu.so", (int)strlen(self.dli_fname) - 3, self.dli_fname);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        snprintf(why, n, "cannot load pythonfmu's binary: %s", dlerror());
+        return -1;
+    }
+    void (*exit_cleanly)(void) = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+    if (exit_cleanly) atexit(exit_cleanly);
+#define RESOLVE(name) real.name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name);
+    FORWARDED(RESOLVE)
+#undef RESOLVE
+    return 0;
+}
+
+/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escaped) as a path
+ * that holds what pythonfmu reads first: slavemodule.txt and the module it names. Without them
+ * pythonfmu calls into a NULL class (a segfault before any message). */
+static int resource_folder(const char *uri, char *path, size_t size, char *why, size_t n) {
+    char file[PATH_MAX + 8], module[256] = "";
+    const char *p = uri ? uri : "";
+    size_t len = 0;
+
+    if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+        if (strncmp(p, "//", 2) == 0) p = strchr(p + 2, '/') ? strchr(p + 2, '/') : "";
+    }
+    for (; *p && len + 1 < size; p++) {
+        char hex[3] = {p[0] == '%' ? p[1] : 0, p[1] ? p[2] : 0, 0};
+        if (isxdigit((unsigned char)hex[0]) && isxdigit((unsigned char)hex[1])) {
+            path[len++] = (char)strtol(hex, NULL, 16);
+            p += 2;
+        } else {
+            path[len++] = *p;
+        }
+    }
+    path[len] = '\0';
+    snprintf(file, sizeof file, "%s/slavemodule.txt", path);
+    FILE *f = fopen(file, "r");
+    if (f && !fgets(module, sizeof module, f)) module[0] = '\0';
+    if (f) fclose(f);
+    module[strcspn(module, "\r\n")] = '\0';
+    snprintf(file, sizeof file, "%s/%s.py", path, module);
+    if (!module[0] || access(file, R_OK) != 0) {
+        snprintf(why, n, "fmuResourceLocation %s is not this FMU's resources folder (no %s)",
+                 uri ? uri : "(null)", module[0] ? file : "slavemodule.txt naming the slave module");
+        return -1;
+    }
+    return 0;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn) {
+    char resources[PATH_MAX], uri[PATH_MAX + 8], why[sizeof failure];
+
+    if (resource_folder(location, resources, sizeof resources, why, sizeof why)) {
+        report(functions, name, why);
+        return NULL;
+    }
+    /* Each FMU in a process has its own copy of this library, with its own statics: stderr's
+     * lock is the one recursive lock they all share, so only one of them starts Python. */
+    flockfile(stderr);
+    if (!real.Instantiate && !failure[0] &&
+        (ensure_python(resources, why, sizeof why) || load_pythonfmu(why, sizeof why)))
+        snprintf(failure, sizeof failure, "%s", why);
+    funlockfile(stderr);
+    if (failure[0]) {
+        report(functions, name, failure);
+        return NULL;
+    }
+    snprintf(uri, sizeof uri, "file://%s", resources);  /* pythonfmu decodes no escape but %20 */
+    fmi2Component c = real.Instantiate(name, type, guid, uri, functions, visible, loggingOn);
+    if (!c && started[0]) {
+        snprintf(why, sizeof why, "the FMU runs on Python %s: if a module is missing there, %s", started, HINT);
+        report(functions, name, why);
+    }
+    return c;
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+void fmi2FreeInstance(fmi2Component c) {
+    if (c) real.FreeInstance(c);
+}
+
+#define FORWARD(name, params, args) \
+    fmi2Status fmi2##name params { return real.name args; }
+FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (c, on, n, cat))
+FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
+                          fmi2Boolean stop_defined, fmi2Real stop), (c, tol_defined, tol, start, stop_defined, stop))
+FORWARD(EnterInitializationMode, (fmi2Component c), (c))
+FORWARD(ExitInitializationMode, (fmi2Component c), (c))
+FORWARD(Terminate, (fmi2Component c), (c))
+FORWARD(Reset, (fmi2Component c), (c))
+FORWARD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
+FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
+FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
+FORWARD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
+FORWARD(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (c, vr, n, v))
+FORWARD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (c, vr, n, v))
+FORWARD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (c, vr, n, v))
+FORWARD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (c, vr, n, v))
+FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
+FORWARD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
+FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (c, s, b, size))
+FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (c, b, size, s))
+FORWARD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                   const fmi2ValueReference z[], size_t nz, const fmi2Real du[], fmi2Real dz[]),
+        (c, u, nu, z, nz, du, dz))
+FORWARD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                  const fmi2Integer order[], const fmi2Real v[]), (c, vr, n, order, v))
+FORWARD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   const fmi2Integer order[], fmi2Real v[]), (c, vr, n, order, v))
+FORWARD(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior), (c, t, h, no_prior))
+FORWARD(CancelStep, (fmi2Component c), (c))
+FORWARD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
+FORWARD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
+FORWARD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
+FORWARD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
+FORWARD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
