@@ -18,11 +18,14 @@ TOYS = {name: HERE / f"flexrobot_toy_{name.lower()}.py"
 def build(dest: Path) -> dict:
     from pythonfmu.builder import FmuBuilder
 
+    from flexrobot.cosim.native import add_native_loader
+
     dest.mkdir(parents=True, exist_ok=True)
     out = {}
     for name, script in TOYS.items():
         with contextlib.redirect_stdout(io.StringIO()):
             out[name] = Path(FmuBuilder.build_FMU(script, dest=dest / f"{name}.fmu", project_files=[BASE]))
+    add_native_loader(out.values())  # as `flexrobot build` does: no heap corruption at exit
     return out
 
 

@@ -1,0 +1,210 @@
+"""The FMUs in native (non-Python) hosts started with an empty environment: no virtual
+environment on PATH, no LD_PRELOAD, no PYTHONPATH. The FMUs find libpython and the Python
+environment they were built with by themselves (cosim/native).
+
+tests/c_host.c is such a host (dlopen, fmi2Instantiate, set up, initialize, step, terminate,
+free, dlclose, as Simulink, Dymola or fmusim do), compiled here from fmpy's FMI 2.0 headers;
+ecos' command-line host runs an SSP of the three FMUs. The bounded stress run is
+bench/stress_lifecycles.py's, with fewer processes.
+"""
+
+import csv
+import ctypes
+import importlib
+import importlib.util
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from flexrobot.fmus import FMU_UNITS
+
+ROOT = Path(__file__).parents[1]
+PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
+H = 1e-3
+HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
+PAPER_STATE = {"q_0": 1.9, "q_1": 0.7, "q_2": 0.5}  # section 4; every other input 0
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None,
+                                reason="gcc not found: the FMUs have no native loader and the C host cannot be compiled")
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("stress_lifecycles", ROOT / "bench" / "stress_lifecycles.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+stress = _bench()
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    return stress.compile_c_host(tmp_path_factory.mktemp("host") / "c_host")
+
+
+@pytest.fixture(scope="module")
+def fmus(fmu_dir, tmp_path_factory):
+    """model identifier -> (unzipped folder, GUID), shared by the tests' host processes."""
+    return stress.extract_fmus(fmu_dir, tmp_path_factory.mktemp("unzipped"))
+
+
+def _vr(folder, names):
+    refs = {v.name: v.valueReference for v in read_model_description(str(folder)).modelVariables}
+    return [refs[n] for n in names]
+
+
+def line(fmus, mid, steps, inputs, outputs, uri="-", folder=None):
+    """A plan line of tests/c_host.c."""
+    folder = folder or fmus[mid][0]
+    sets = ",".join(f"{vr}={v!r}" for vr, v in zip(_vr(folder, inputs), inputs.values())) or "-"
+    return f"{mid} {folder} {fmus[mid][1]} {uri} {steps} {sets} {','.join(map(str, _vr(folder, outputs))) or '-'}"
+
+
+def run(host, lines, env=None):
+    """The C host over the plan lines, with an empty environment unless env says otherwise:
+    (process, result lines split into words)."""
+    proc = subprocess.run([str(host)], input="".join(f"{ln}\n" for ln in lines), env=env or {},
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"C host exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    assert proc.stdout.endswith("done\n"), proc.stdout
+    return proc, [ln.split()[1:] for ln in proc.stdout.splitlines() if ln.startswith("result ")]
+
+
+def in_process(mid, steps, inputs, outputs):
+    """What the FMU computes, from the same unit in this process (the FMU's adapter calls in order)."""
+    module, cls, _ = FMU_UNITS[mid]
+    unit = getattr(importlib.import_module(module), cls)()
+    unit.values.update(inputs)
+    unit.stale = True
+    unit.time = 0.0
+    unit.initialize(0.0)
+    for k in range(steps):
+        unit.do_step(k * H, H)
+    return [float(unit.values[n]) for n in outputs]
+
+
+def test_five_lifecycles_of_each_fmu_in_one_process(host, fmus):
+    cases = {"FlexibleSpaceRobot": (100, {"tau_0": 1.0}, ["q_0", "dq_0"]),
+             "SlowRLC": (1, PAPER_STATE, ["tau_0", "tau_ns1", "tau_ns2"]),
+             "FastLQR": (1, {"tau_ns1": 2.0, "tau_ns2": 1.0}, ["tau_m1", "tau_m2", "tau_nf1", "tau_nf2"])}
+    proc, results = run(host, [line(fmus, mid, *case) for _ in range(5) for mid, case in cases.items()])
+    assert [r[:2] for r in results] == [[mid, "ok"] for mid in cases] * 5
+    assert not re.search(r"^log \S+ [2-4] ", proc.stdout, re.M), proc.stdout  # no discard, error, fatal
+    values = {mid: [[float(v) for v in r[2:]] for r in results if r[0] == mid] for mid in cases}
+    for mid, case in cases.items():
+        assert all(v == values[mid][0] for v in values[mid])  # five lifecycles, one answer
+        np.testing.assert_allclose(values[mid][0], in_process(mid, *case), rtol=0, atol=1e-12)
+    q_0, dq_0 = values["FlexibleSpaceRobot"][0]
+    assert q_0 - 1.9 > 1e-4 and dq_0 > 1e-3  # 1 N.m on the base for 0.1 s turns it forward
+    assert values["SlowRLC"][0][0] == pytest.approx(-140.1, abs=0.05)  # tau_0 at the paper's initial state
+    # eq. 13 with no joint deflection (sigma = 0): tau_m = (1 + K_c)(tau_ns + tau_nf), K_c = 104, 88
+    tau_m1, tau_m2, tau_nf1, tau_nf2 = values["FastLQR"][0]
+    assert (tau_m1, tau_m2) == pytest.approx((105 * (2.0 + tau_nf1), 89 * (1.0 + tau_nf2)), rel=1e-14)
+
+
+def test_wrong_resource_location_gives_null_and_a_reason(host, fmus):
+    bad = "file:///nonexistent/resources"
+    proc, results = run(host, [line(fmus, mid, 10, {}, [], uri=bad) for mid in FMU_UNITS]
+                        + [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])])
+    assert [r[:2] for r in results] == [[mid, "null"] for mid in FMU_UNITS] + [["SlowRLC", "ok"]]
+    for mid in FMU_UNITS:
+        assert (f"log {mid} 3 fmuResourceLocation {bad} is not this FMU's resources folder "
+                "(no slavemodule.txt naming the slave module)") in proc.stdout
+
+
+@pytest.fixture
+def moved(fmus, tmp_path):
+    """A copy of SlowRLC as on a machine without the environment it was built with."""
+    folder = Path(shutil.copytree(fmus["SlowRLC"][0], tmp_path / "SlowRLC"))
+    record = folder / "resources" / "flexrobot-native" / "python.txt"
+    record.write_text(re.sub(r"(?m)^executable=.*$", "executable=/nonexistent/venv/bin/python3", record.read_text()))
+    return folder
+
+
+def test_missing_environment_gives_null_and_a_reason(host, fmus, moved):
+    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"], folder=moved)])
+    assert results == [["SlowRLC", "null"]]
+    assert ("log SlowRLC 3 cannot start Python: the Python this FMU was built with "
+            f"(/nonexistent/venv/bin/python3) is missing; {HINT}\n") in proc.stdout
+
+
+def test_flexrobot_python_pointing_nowhere_gives_null_and_a_reason(host, fmus):
+    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])],
+                        env={"FLEXROBOT_PYTHON": "/nonexistent/bin/python3"})
+    assert results == [["SlowRLC", "null"]]
+    assert ("log SlowRLC 3 FLEXROBOT_PYTHON=/nonexistent/bin/python3: cannot run it "
+            "(No such file or directory)\n") in proc.stdout
+
+
+def test_flexrobot_python_runs_a_moved_fmu(host, fmus, moved):
+    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"], folder=moved)],
+                        env={"FLEXROBOT_PYTHON": sys.executable})
+    assert [r[:2] for r in results] == [["SlowRLC", "ok"]]
+    assert float(results[0][2]) == pytest.approx(-140.1, abs=0.05)
+
+
+def test_environment_without_the_packages_gives_null_and_a_reason(host, fmus, tmp_path):
+    bare = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(bare)], check=True)
+    python = bare / "bin" / "python"
+    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])], env={"FLEXROBOT_PYTHON": str(python)})
+    assert results == [["SlowRLC", "null"]]
+    assert "ModuleNotFoundError(\"No module named 'numpy'\")" in proc.stdout
+    assert (f"log SlowRLC 3 the FMU runs on Python {python} (FLEXROBOT_PYTHON={python}): "
+            f"if a module is missing there, {HINT}\n") in proc.stdout
+
+
+def test_stress_lifecycles_across_fresh_processes_exit_normally(host, fmus):
+    counts = stress.stress(fmus, host, processes=2, lifecycles=9)
+    assert counts == {
+        "fmpy": {"lifecycles": 18, "processes": 2, "abnormal": 0, "wrong": 0},
+        "c_host": {"lifecycles": 18, "processes": 2, "abnormal": 0, "wrong": 0},
+        "c_host, FLEXROBOT_PYTHON=/nonexistent": {"lifecycles": 6, "processes": 2, "abnormal": 0, "wrong": 0}}
+
+
+def _ecos():
+    try:
+        import ecospy
+    except ImportError:
+        pytest.skip("ecospy is not installed")
+    binary = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    try:
+        ctypes.CDLL("libtbb.so.12")
+    except OSError:
+        pytest.skip("libtbb.so.12 not found, which ecos' native host needs (Debian: libtbb12)")
+    return binary
+
+
+def test_ecos_native_host_runs_the_ssp(fmu_dir, tmp_path):
+    from flexrobot.cosim.run import run_scenario
+
+    ecos = tmp_path / "ecos"
+    shutil.copy(_ecos(), ecos)  # pip installs it without the executable bit
+    os.chmod(ecos, 0o755)
+    ssp = tmp_path / "paper.ssp"
+    subprocess.run([sys.executable, "-m", "flexrobot.cosim.cli", "export", str(PAPER), "--ssp", str(ssp),
+                    "--set", "experiment.stop_time=0.1", "--fmu-dir", str(fmu_dir)], check=True, capture_output=True)
+    proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.1",
+                           "--parameterSet", "default"], env={}, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with open(tmp_path / "paper.csv") as f:
+        rows = list(csv.DictReader(f, skipinitialspace=True))
+    names = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]
+    theirs = np.array([[float(r["time"])] + [float(r[n.replace(".", "::") + "[REAL]"]) for n in names] for r in rows])
+    # ecos is Jacobi with simultaneous initialization: our master computes the same (docs/other-tools.md)
+    run_scenario(ssp, {"experiment.algorithm": "jacobi", "output.interval": H, "output.variables": names},
+                 out_dir=tmp_path / "ours", fmu_dir=fmu_dir, plots=False)
+    with open(tmp_path / "ours" / "results.csv") as f:
+        ours = np.array([[float(r[n]) for n in ["time"] + names] for r in csv.DictReader(f)])
+    assert ours.shape == (101, 1 + len(names))
+    assert theirs.shape == (100, 1 + len(names))  # ecos writes t_0 .. t_99: the values before each step
+    np.testing.assert_allclose(theirs, ours[:100], rtol=0, atol=5e-7)  # ecos writes "%f"
+    assert theirs[0, 3] == pytest.approx(-140.1, abs=0.05)
