@@ -88,6 +88,10 @@ def fmpy_host() -> None:
             print(f"result {mid} {'null' if c is None else 'instance'}", flush=True)
             continue
         fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        if int(steps) < 0:
+            fmu.freeInstance()
+            print(f"result {mid} freed", flush=True)
+            continue
         fmu.setupExperiment(startTime=0.0)
         pairs = [item.split("=") for item in sets.split(",")] if sets != "-" else []
         fmu.setReal([int(vr) for vr, _ in pairs], [float(v) for _, v in pairs])

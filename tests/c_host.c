@@ -7,6 +7,7 @@
  * One lifecycle per line of PLAN:  MID UNZIPDIR GUID RESOURCE_URI STEPS SETS GETS
  * (RESOURCE_URI "-" means file://UNZIPDIR/resources; SETS "vr=value,..." are set before
  * initialization; GETS "vr,..." are read after the last step; "-" for none). Step size 1 ms.
+ * STEPS -1 frees the instance right after instantiation, as a host that only probes an FMU does.
  * Prints every log message as "log <instance> <status> <message>" and one line per lifecycle:
  * "result <MID> ok|null|discard@<step>|<function>=<status> [values...]".
  * Libraries stay loaded until the end of the plan and are then closed, as fmusim does.
@@ -78,8 +79,10 @@ static void lifecycle(const char *mid, const char *dir, const char *guid, const 
     else snprintf(resources, sizeof resources, "%s", uri);
     fmi2Component c = fmi2Instantiate(mid, fmi2CoSimulation, guid, resources, &callbacks,
                                       fmi2False, fmi2True);
-    if (!c) {
-        printf("result %s null\n", mid);
+    if (!c || steps < 0) {
+        printf("result %s %s\n", mid, c ? "freed" : "null");
+        fflush(stdout);
+        if (c) fmi2FreeInstance(c);
         return;
     }
     fmi2Status s = fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);

@@ -17,12 +17,15 @@ import re
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
 
+from flexrobot.cosim import native
+from flexrobot.cosim.build import build_fmus
 from flexrobot.fmus import FMU_UNITS
 
 ROOT = Path(__file__).parents[1]
@@ -30,10 +33,6 @@ PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
 H = 1e-3
 HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
 PAPER_STATE = {"q_0": 1.9, "q_1": 0.7, "q_2": 0.5}  # section 4; every other input 0
-
-pytestmark = pytest.mark.skipif(shutil.which("gcc") is None,
-                                reason="gcc not found: the FMUs have no native loader and the C host cannot be compiled")
-
 
 def _bench():
     spec = importlib.util.spec_from_file_location("stress_lifecycles", ROOT / "bench" / "stress_lifecycles.py")
@@ -45,8 +44,14 @@ def _bench():
 stress = _bench()
 
 
+def _needs_gcc():
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not found: the FMUs have no native loader and the C host cannot be compiled")
+
+
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
+    _needs_gcc()
     return stress.compile_c_host(tmp_path_factory.mktemp("host") / "c_host")
 
 
@@ -68,12 +73,12 @@ def line(fmus, mid, steps, inputs, outputs, uri="-", folder=None):
     return f"{mid} {folder} {fmus[mid][1]} {uri} {steps} {sets} {','.join(map(str, _vr(folder, outputs))) or '-'}"
 
 
-def run(host, lines, env=None):
-    """The C host over the plan lines, with an empty environment unless env says otherwise:
-    (process, result lines split into words)."""
-    proc = subprocess.run([str(host)], input="".join(f"{ln}\n" for ln in lines), env=env or {},
+def run(host, lines, env=None, cmd=None):
+    """The C host (or cmd) over the plan lines, with an empty environment unless env says
+    otherwise: (process, result lines split into words)."""
+    proc = subprocess.run(cmd or [str(host)], input="".join(f"{ln}\n" for ln in lines), env=env or {},
                           capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, f"C host exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    assert proc.returncode == 0, f"host exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
     assert proc.stdout.endswith("done\n"), proc.stdout
     return proc, [ln.split()[1:] for ln in proc.stdout.splitlines() if ln.startswith("result ")]
 
@@ -162,6 +167,27 @@ def test_environment_without_the_packages_gives_null_and_a_reason(host, fmus, tm
             f"if a module is missing there, {HINT}\n") in proc.stdout
 
 
+@pytest.fixture
+def foreign(fmus, tmp_path):
+    """A copy of SlowRLC whose entry script names another build's code hash: its instances log,
+    as they are made, that they refuse to run beside this code (fmus/adapter.py)."""
+    folder = Path(shutil.copytree(fmus["SlowRLC"][0], tmp_path / "SlowRLC"))
+    script = folder / "resources" / "flexrobot_fmu_SlowRLC.py"
+    script.write_text(re.sub(r'CODE_HASH = "[0-9a-f]+"', f'CODE_HASH = "{"0" * 64}"', script.read_text()))
+    return folder
+
+
+@pytest.mark.parametrize("via", ["c_host", "fmpy"])
+def test_instance_freed_right_after_instantiation_logs_what_it_queued(host, fmus, foreign, via):
+    # pythonfmu alone sends the queued message through the instance's deleted logger: a segfault
+    cmd = [sys.executable, stress.__file__, "--fmpy-host"] if via == "fmpy" else None
+    proc, results = run(host, [line(fmus, "SlowRLC", -1, {}, [], folder=foreign)] * 2,
+                        env=dict(os.environ) if via == "fmpy" else None, cmd=cmd)
+    assert results == [["SlowRLC", "freed"]] * 2
+    assert len(re.findall(r"^log SlowRLC 3 the flexrobot code imported in this process \(.*\) differs from the "
+                          r"code bundled in this FMU \(hash 000000000000, found [0-9a-f]{12}\)", proc.stdout, re.M)) == 2
+
+
 def test_stress_lifecycles_across_fresh_processes_exit_normally(host, fmus):
     counts = stress.stress(fmus, host, processes=2, lifecycles=9)
     assert counts == {
@@ -171,6 +197,7 @@ def test_stress_lifecycles_across_fresh_processes_exit_normally(host, fmus):
 
 
 def _ecos():
+    _needs_gcc()
     try:
         import ecospy
     except ImportError:
@@ -208,3 +235,19 @@ def test_ecos_native_host_runs_the_ssp(fmu_dir, tmp_path):
     assert theirs.shape == (100, 1 + len(names))  # ecos writes t_0 .. t_99: the values before each step
     np.testing.assert_allclose(theirs, ours[:100], rtol=0, atol=5e-7)  # ecos writes "%f"
     assert theirs[0, 3] == pytest.approx(-140.1, abs=0.05)
+
+
+def test_without_a_c_compiler_the_build_makes_plain_fmus_and_says_so_once(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(native.shutil, "which", lambda name: None)
+    monkeypatch.delenv("CC", raising=False)
+    build_fmus(tmp_path)
+    assert capsys.readouterr().err.splitlines() == [
+        "warning: no C compiler (gcc or cc, or $CC) found: the FMUs run in Python hosts only (fmpy, "
+        "libcosimpy, ecospy), and keep pythonfmu 0.7.0's heap corruption at exit"]
+    import pythonfmu
+
+    shipped = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so").read_bytes()
+    for mid in FMU_UNITS:
+        with zipfile.ZipFile(tmp_path / f"{mid}.fmu") as z:
+            assert z.read(f"binaries/linux64/{mid}.so") == shipped
+            assert not [n for n in z.namelist() if "pythonfmu.so" in n or "flexrobot-native" in n]

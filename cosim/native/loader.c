@@ -12,7 +12,8 @@
  * When the host runs Python already (fmpy, libcosimpy, ecospy) it only forwards.
  *
  * It also turns what pythonfmu 0.7.0 crashes on into a NULL instance and a logged reason (a wrong
- * resource location, no usable Python), and removes its write-after-free at exit (exit_cleanly).
+ * resource location, no usable Python), and removes its two uses of freed memory: at exit
+ * (load_pythonfmu) and when an instance is freed with messages queued (fmi2FreeInstance).
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -20,7 +21,6 @@
 #include <errno.h>
 #include <limits.h>
 #include <spawn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -309,8 +309,13 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* pythonfmu 0.7.0 deletes an instance's logger before the instance, whose destructor then sends
+ * the messages still queued (logged in the slave's __init__, with no call since) through the
+ * deleted logger: a segfault. Any call drains the queue; reading no values has no effect. */
 void fmi2FreeInstance(fmi2Component c) {
-    if (c) real.FreeInstance(c);
+    if (!c) return;
+    real.GetReal(c, NULL, 0, NULL);
+    real.FreeInstance(c);
 }
 
 #define FORWARD(name, params, args) \
