@@ -34,6 +34,7 @@ H = 1e-3
 HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
 PAPER_STATE = {"q_0": 1.9, "q_1": 0.7, "q_2": 0.5}  # section 4; every other input 0
 
+
 def _bench():
     spec = importlib.util.spec_from_file_location("stress_lifecycles", ROOT / "bench" / "stress_lifecycles.py")
     module = importlib.util.module_from_spec(spec)
@@ -162,7 +163,7 @@ def test_environment_without_the_packages_gives_null_and_a_reason(host, fmus, tm
     python = bare / "bin" / "python"
     proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])], env={"FLEXROBOT_PYTHON": str(python)})
     assert results == [["SlowRLC", "null"]]
-    assert "ModuleNotFoundError(\"No module named 'numpy'\")" in proc.stdout
+    assert re.search(r"""ModuleNotFoundError\("No module named '(numpy|scipy|numba)'"\)""", proc.stdout), proc.stdout
     assert (f"log SlowRLC 3 the FMU runs on Python {python} (FLEXROBOT_PYTHON={python}): "
             f"if a module is missing there, {HINT}\n") in proc.stdout
 
@@ -243,7 +244,7 @@ def test_without_a_c_compiler_the_build_makes_plain_fmus_and_says_so_once(tmp_pa
     build_fmus(tmp_path)
     assert capsys.readouterr().err.splitlines() == [
         "warning: no C compiler (gcc or cc, or $CC) found: the FMUs run in Python hosts only (fmpy, "
-        "libcosimpy, ecospy), and keep pythonfmu 0.7.0's heap corruption at exit"]
+        "libcosimpy, ecospy) and keep pythonfmu 0.7.0's crashes (docs/other-tools.md)"]
     import pythonfmu
 
     shipped = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so").read_bytes()

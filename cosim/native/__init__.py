@@ -10,8 +10,9 @@ pythonfmu's binary runs only where Python runs already. :func:`add_native_loader
 - ``resources/flexrobot-native/describe.py``: run by the loader on ``FLEXROBOT_PYTHON``, the
   variable that points the FMU at another Python.
 
-In a Python host the loader only forwards the calls. It also removes pythonfmu 0.7.0's heap
-corruption at exit and its crash on a wrong resource location (see loader.c), in every host.
+In a Python host the loader only forwards the calls. In every host it also removes three
+crashes of pythonfmu 0.7.0 (see loader.c): heap corruption at process exit, a segfault on a wrong
+resource location, and one when an instance is freed with log messages still queued.
 Where the loader cannot be made (no C compiler, no shared libpython, not Linux x86-64), the FMUs
 stay plain pythonfmu FMUs, which run in Python hosts only, and one warning line says why.
 """
@@ -98,7 +99,7 @@ def add_native_loader(fmus: Iterable[Path]) -> bool:
             for fmu in fmus:
                 _install(Path(fmu), loader, record)
     except LoaderUnavailable as exc:
-        print(f"warning: {exc}: the FMUs run in Python hosts only (fmpy, libcosimpy, ecospy), "
-              f"and keep pythonfmu 0.7.0's heap corruption at exit", file=sys.stderr)
+        print(f"warning: {exc}: the FMUs run in Python hosts only (fmpy, libcosimpy, ecospy) and "
+              f"keep pythonfmu 0.7.0's crashes (docs/other-tools.md)", file=sys.stderr)
         return False
     return True
