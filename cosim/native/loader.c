@@ -51,7 +51,8 @@ static struct {
 
 /* The Python this loader started, for the hint when pythonfmu then fails to instantiate. */
 static char started[PATH_MAX + 64];
-/* A failed start leaves the interpreter half made: it is reported again, never retried. */
+/* Why Python could not be started: reported again, never retried (a failed
+ * Py_InitializeFromConfig leaves the interpreter half made). */
 static char failure[2 * PATH_MAX + 512];
 
 /* PEP 587's PyStatus, unchanged since Python 3.8. */
