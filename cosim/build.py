@@ -5,6 +5,7 @@ Each FMU bundles ``flexrobot.contract``, ``flexrobot.plant``, ``flexrobot.contro
 ``resources/flexrobot/`` (byte-identical in the three FMUs of one build, checked at run time by
 a code hash) and a generated entry script with a unique module name ``flexrobot_fmu_<id>``.
 ``build-info.json`` beside the FMUs records the code hash, so that stale FMUs are rebuilt.
+Each FMU then gets the native loader (cosim/native), where a C compiler is found.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from ..contract import BUILTINS, BuildError
 from ..fmus.adapter import BUNDLED_PACKAGES, code_hash, imported_code
+from .native import add_native_loader, loader_hash
 
 DEFAULT_OUT = Path("build/fmus")
 INFO_FILE = "build-info.json"
@@ -79,7 +81,9 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
             except Exception as exc:  # pythonfmu raises bare exceptions
                 raise BuildError(f"building {mid}.fmu failed: {exc}") from exc
             built[mid] = Path(path)
-    (out / INFO_FILE).write_text(json.dumps({"code_hash": digest, "fmus": sorted(built)}, indent=2))
+    add_native_loader(built.values())  # so that they run in native hosts too (cosim/native)
+    info = {"code_hash": digest, "loader_hash": loader_hash(), "fmus": sorted(built)}
+    (out / INFO_FILE).write_text(json.dumps(info, indent=2))
     return built
 
 
@@ -90,7 +94,7 @@ def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:
         info = json.loads((out / INFO_FILE).read_text())
     except (OSError, ValueError):
         return False
-    return (info.get("code_hash") == imported_code()[0]
+    return (info.get("code_hash") == imported_code()[0] and info.get("loader_hash") == loader_hash()
             and all((out / f"{mid}.fmu").is_file() for mid in BUILTINS))
 
 
