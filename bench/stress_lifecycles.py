@@ -4,8 +4,10 @@ exit normally (run by hand; tests/test_native_host.py runs a bounded version).
     python bench/stress_lifecycles.py [--fmu-dir DIR] [--processes 25] [--lifecycles 20]
 
 Each process runs its lifecycles (instantiate, set up, set inputs, initialize, 20 steps, read,
-terminate, free) cycling through the three FMUs and three kinds: a normal run, a non-finite
-input (the first doStep returns fmi2Discard) and a wrong resource location (instantiation
+terminate, free) cycling through the three FMUs and four kinds: a normal run, a non-finite
+input (the plant's first doStep returns fmi2Discard; a controller, which computes its outputs
+from its inputs in initialization, ends it with fmi2Error), a parameter the FMU refuses
+(fmi2ExitInitializationMode returns fmi2Error) and a wrong resource location (instantiation
 returns NULL), then exits the way a host does (fmpy: the interpreter's normal exit; the C host
 of tests/c_host.c, run with an empty environment: dlclose, return from main). Two more C-host
 processes run with FLEXROBOT_PYTHON pointing nowhere (every instantiation returns NULL).
@@ -26,10 +28,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 C_HOST = ROOT / "tests" / "c_host.c"
 STEPS = 20
-# per FMU: a normal run's inputs (value reference=value), a non-finite input, an output to read
-FMUS = {"FlexibleSpaceRobot": ("0=1.0", "1=nan", "5"), "SlowRLC": ("0=1.9,1=0.7,2=0.5", "1=nan", "14"),
-        "FastLQR": ("1=2.0,2=1.0", "1=inf", "23")}
-KINDS = {"ok": "ok", "discard": "discard@0", "bad-location": "null"}  # kind -> expected outcome
+# per FMU: a normal run's inputs (value reference=value), a non-finite input, an output to read,
+# and a parameter it refuses
+FMUS = {"FlexibleSpaceRobot": ("0=1.0", "1=nan", "5", ("k_b", -500.0)),
+        "SlowRLC": ("0=1.9,1=0.7,2=0.5", "1=nan", "14", ("K0_1", -1.0)),
+        "FastLQR": ("1=2.0,2=1.0", "1=inf", "23", ("Rf", -1.0))}
+KINDS = ("ok", "discard", "refused", "bad-location")
+REFUSED = "exitInitializationMode=3"  # fmi2Error: the FMU logged the reason
+
+
+def expected(kind: str, mid: str) -> str:
+    """The outcome of a lifecycle: a non-finite input is a Discard of the plant's first step, and
+    a refused initialization of a controller (which computes its outputs from its inputs there)."""
+    if kind == "discard":
+        return "discard@0" if mid == "FlexibleSpaceRobot" else REFUSED
+    return {"ok": "ok", "refused": REFUSED, "bad-location": "null"}[kind]
+
+
+def _refused(mid: str) -> str:
+    from flexrobot.contract import declaration
+
+    name, value = FMUS[mid][3]
+    return f"{[v.name for v in declaration(mid)].index(name)}={value}"
 
 
 def compile_c_host(dest: Path) -> Path:
@@ -55,11 +75,12 @@ def plan(fmus: dict, n: int, offset: int) -> list[tuple[str, str]]:
     lines = []
     for i in range(offset, offset + n):
         mid = list(FMUS)[i % 3]
-        kind = list(KINDS)[(i // 3) % 3]
+        kind = KINDS[(i // 3) % len(KINDS)]
         folder, guid = fmus[mid]
         uri = "file:///nonexistent/resources" if kind == "bad-location" else "-"
-        sets, bad, gets = FMUS[mid]
-        lines.append((KINDS[kind], f"{mid} {folder} {guid} {uri} {STEPS} {bad if kind == 'discard' else sets} {gets}"))
+        sets, bad, gets, _ = FMUS[mid]
+        sets = {"discard": bad, "refused": f"{sets},{_refused(mid)}"}.get(kind, sets)
+        lines.append((expected(kind, mid), f"{mid} {folder} {guid} {uri} {STEPS} {sets} {gets}"))
     return lines
 
 
@@ -96,7 +117,12 @@ def fmpy_host() -> None:
         pairs = [item.split("=") for item in sets.split(",")] if sets != "-" else []
         fmu.setReal([int(vr) for vr, _ in pairs], [float(v) for _, v in pairs])
         fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        try:
+            fmu.exitInitializationMode()
+        except FMICallException as exc:  # refused: FMI 2.0 allows only freeing it now
+            print(f"result {mid} exitInitializationMode={exc.status}", flush=True)
+            fmu.freeInstance()
+            continue
         outcome = "ok"
         for k in range(int(steps)):
             try:

@@ -32,6 +32,9 @@ from .units import UNIT_DEFINITIONS
 
 #: the flexrobot packages an FMU bundles (byte-identical in the three FMUs of one build)
 BUNDLED_PACKAGES = ("contract", "plant", "controllers", "fmus")
+#: a local Boolean after the unit's variables: true once the FMU refused a value or a step (the
+#: reason is logged). The native loader reads it to end a refused initialization with fmi2Error.
+FAILED_VARIABLE = "fmu_failed"
 #: pythonfmu's variable class of each declared type (an Enumeration is an Integer there)
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String, "Enumeration": Integer}
 
@@ -93,6 +96,9 @@ class UnitSlave(Fmi2Slave):
                 variability=getattr(Fmi2Variability, var.variability), description=var.description,
                 getter=lambda n=var.name: self.unit.fmi_value(n),
                 setter=lambda value, n=var.name: self._set_value(n, value)))
+        self.register_variable(Boolean(FAILED_VARIABLE, causality=Fmi2Causality.local,
+                                       variability=Fmi2Variability.discrete,
+                                       getter=lambda: self.failure is not None))
         if self.CODE_HASH:
             found, dirs = imported_code()
             if found != self.CODE_HASH:
@@ -127,7 +133,7 @@ class UnitSlave(Fmi2Slave):
         try:
             self.unit[name] = value
         except Exception as exc:  # noqa: BLE001 - a refused value is reported, never raised
-            self._fail(f"refused: {exc}")
+            self._fail(str(exc))
 
     def _real_plan(self, vrs: tuple):
         """(array, index array) when every vr is an input (or every one an output), else None."""
@@ -165,6 +171,8 @@ class UnitSlave(Fmi2Slave):
             self._set_any(vrs, values)
 
     def _get_any(self, vr):
+        if vr == len(self._names):
+            return self.failure is not None
         try:
             return self.unit.fmi_value(self._names[vr])
         except Exception as exc:  # noqa: BLE001 - never raise into the host
@@ -251,6 +259,10 @@ class UnitSlave(Fmi2Slave):
         mv = SubElement(root, "ModelVariables")
         for vr, var in enumerate(variables):
             _scalar_variable(mv, vr, var)
+        SubElement(SubElement(mv, "ScalarVariable", dict(
+            name=FAILED_VARIABLE, valueReference=str(len(variables)), causality="local",
+            variability="discrete", initial="calculated",
+            description="true once the FMU refused a value or a step (the reason is logged)")), "Boolean")
         _model_structure(SubElement(root, "ModelStructure"), variables)
         return root
 

@@ -54,8 +54,29 @@ def _slave(fmu_dir, mid, name):
 _slave.dirs = {}
 
 
+_LOG: dict[str, list] = {}  #: instance name -> its log messages
+
+
+def _logger(env, instance, status, category, message):
+    _LOG.setdefault(instance.decode(), []).append(message.decode())
+
+
+def _callbacks():
+    from fmpy import fmi2
+
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_logger)
+    callbacks.allocateMemory = fmi2.defaultCallbacks.allocateMemory
+    callbacks.freeMemory = fmi2.defaultCallbacks.freeMemory
+    _callbacks.keep.append(callbacks)
+    return callbacks
+
+
+_callbacks.keep = []
+
+
 def _start(fmu, reals=None, strings=None, vr=None):
-    fmu.instantiate(loggingOn=True)
+    fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
     fmu.setupExperiment(startTime=0.0)
     for n, v in (reals or {}).items():
         fmu.setReal([vr[n]], [v])
@@ -101,7 +122,8 @@ def probe_fmpy(fmu_dir):
         fmu.terminate()
         fmu.freeInstance()
 
-    # robustness: NaN input, bad parameter, diverging integration -> Discard, then clean shutdown
+    # robustness: a refused parameter ends initialization with fmi2Error and its reason; a NaN
+    # input or a diverging integration makes the step a Discard; then a clean shutdown
     cases = {
         "nan_input": ("FlexibleSpaceRobot", {}, {}, ("tau_m1", float("nan"))),
         "bad_parameter": ("FlexibleSpaceRobot", {"k_b": -500.0}, {}, None),
@@ -114,24 +136,28 @@ def probe_fmpy(fmu_dir):
     }
     for case, (mid, reals, strings, bad) in cases.items():
         fmu, vr = _slave(fmu_dir, mid, case)
-        messages = []
-        _start(fmu, reals, strings, vr)
-        if bad:
-            fmu.setReal([vr[bad[0]]], [bad[1]])
-        status = "ok"
-        for k in range(200):
-            try:
-                fmu.doStep(k * H, H)
-            except FMICallException as exc:
-                status = {2: "discard", 3: "error", 4: "fatal"}.get(exc.status, str(exc.status))
-                break
+        messages = _LOG.setdefault(case, [])
+        status, step = "ok", None
+        try:
+            _start(fmu, reals, strings, vr)
+        except FMICallException as exc:
+            status = "init " + {2: "discard", 3: "error", 4: "fatal"}.get(exc.status, str(exc.status))
+        if status == "ok":
+            if bad:
+                fmu.setReal([vr[bad[0]]], [bad[1]])
+            for step in range(200):
+                try:
+                    fmu.doStep(step * H, H)
+                except FMICallException as exc:
+                    status = {2: "discard", 3: "error", 4: "fatal"}.get(exc.status, str(exc.status))
+                    break
         terminated = True
         try:
             fmu.terminate()
         except FMICallException:
             terminated = False
         fmu.freeInstance()
-        out[case] = {"status": status, "terminated": terminated, "step": k}
+        out[case] = {"status": status, "terminated": terminated, "step": step, "log": list(messages)}
 
     # two instances of one FMU, interleaved, against each alone
     def trajectory(instances, starts, n=100):
@@ -154,6 +180,34 @@ def probe_fmpy(fmu_dir):
     alone = [trajectory("a", [0.01])[0], trajectory("b", [0.02])[0]]
     out["twins"] = {"together": together, "alone": alone}
     return out
+
+
+def probe_refused(fmu_dir):
+    """A value the plant refuses, in fmpy's simulate_fmu."""
+    from fmpy import simulate_fmu
+
+    log = []
+    try:
+        simulate_fmu(str(Path(fmu_dir) / "FlexibleSpaceRobot.fmu"), stop_time=0.01, start_values={"k_b": -500.0},
+                     debug_logging=True, logger=lambda *args: log.append(args[-1].decode() if isinstance(args[-1], bytes) else str(args[-1])))
+        return {"fmpy": {"raised": None, "message": "", "log": log}}
+    except Exception as exc:  # what fmpy raises is the point
+        return {"fmpy": {"raised": type(exc).__name__, "message": str(exc), "log": log}}
+
+
+def probe_refused_libcosim(fmu_dir):
+    """A value the plant refuses, in libcosim: it reports the FMU's message (and libcosimpy then
+    ends the process: its error escapes a worker thread)."""
+    from fmpy import read_model_description
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    path = str(Path(fmu_dir) / "FlexibleSpaceRobot.fmu")
+    vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
+    ex = CosimExecution.from_step_size(step_size=int(1e6))
+    idx = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name="plant"))
+    ex.real_initial_value(idx, vr["k_b"], -500.0)
+    return {"stepped": bool(ex.step(1))}
 
 
 def probe_libcosim(fmu_dir):

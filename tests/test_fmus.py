@@ -11,7 +11,9 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from flexrobot.cosim.paper import closed_loop
+from conftest import WORKER
 from flexrobot.contract import BUILTINS, declaration
+from flexrobot.fmus.adapter import FAILED_VARIABLE
 
 MIDS = list(BUILTINS)
 
@@ -24,9 +26,11 @@ def test_model_description_validates_and_matches_declaration(fmu_dir, mid):
     assert md.coSimulation.modelIdentifier == mid
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     declared = {v.name: v for v in declaration(mid)}
-    assert [v.name for v in md.modelVariables] == list(declared)
+    assert [v.name for v in md.modelVariables] == [*declared, FAILED_VARIABLE]
+    failed = md.modelVariables[-1]
+    assert (failed.causality, failed.type, failed.valueReference) == ("local", "Boolean", len(declared))
     units = {u.name for u in md.unitDefinitions}
-    for v in md.modelVariables:
+    for v in md.modelVariables[:-1]:
         d = declared[v.name]
         assert (v.causality, v.description) == (d.causality, d.description)
         assert (v.unit or "") == (d.unit if d.type == "Real" else "")
@@ -80,10 +84,28 @@ def test_state_save_step_restore_step_is_bitwise(run_worker, mid):
                                   "slow_bad_gain", "fast_inf_input"])
 def test_failures_discard_and_instance_stays_usable(run_worker, case):
     r = run_worker("fmpy")[case]
-    assert r["status"] == "discard"
+    refused = {"bad_parameter": "k_b = -500.0 must be a finite positive number",
+               "percent_in_message": "integrator = '100% fast' is not a valid Enumeration value (one of dopri5, rk4)",
+               "slow_bad_gain": "K_0 = (200.0, -1.0, 20.0) must not be negative"}
+    if case in refused:  # refused at initialization: fmi2Error, with the reason in the log
+        assert r["status"] == "init error" and r["step"] is None
+        # the log callback gets printf formats: a % of the text comes as %%
+        assert any(refused[case] in m.replace("%%", "%") for m in r["log"]), r["log"]
+    else:
+        assert r["status"] == "discard"
     assert r["terminated"]
     if case == "diverging":
         assert r["step"] > 0  # it ran until the state overflowed
+
+
+def test_refused_value_is_reported_by_fmpy_simulate_and_libcosim(run_worker, fmu_dir, tmp_path):
+    out = run_worker("refused")
+    assert out["fmpy"]["raised"] == "FMICallException" and "fmi2ExitInitializationMode" in out["fmpy"]["message"]
+    assert any("k_b = -500.0 must be a finite positive number" in m for m in out["fmpy"]["log"])
+    proc = subprocess.run([sys.executable, str(WORKER), "refused_libcosim", str(fmu_dir), str(tmp_path / "x.json")],
+                          capture_output=True, text=True, timeout=300)
+    assert not (tmp_path / "x.json").exists()  # libcosim did not step it
+    assert "Model error: initialization failed" in proc.stderr and "k_b = -500.0 must be a finite positive number" in proc.stderr
 
 
 def test_two_instances_of_one_fmu_do_not_interfere(run_worker):
@@ -119,6 +141,5 @@ def test_cli_build_and_check(tmp_path):
     bad = tmp_path / "broken.fmu"
     bad.write_text("not a zip")
     proc = subprocess.run(cli + ["check", str(bad)], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 1
-    assert "FAIL" in proc.stdout and "not a valid FMU" in proc.stdout
-    assert "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == f"error: {bad}: not a valid FMU (File is not a zip file)\n"

@@ -137,7 +137,8 @@ class FMUComponent:
         self.unzipdir = extracted(self.path, self.md.coSimulation.modelIdentifier)
         self.fmu: fmi2.FMU2Slave | None = None
         self.messages: list[str] = []
-        self._dead = False
+        self._dead = False  #: after an error: no more calls but terminate and free
+        self._fatal = False  #: after fmi2Fatal: no call at all
         self._start: dict = {}
         self._t = 0.0
 
@@ -156,13 +157,15 @@ class FMUComponent:
         try:
             return fn(*args)
         except FMICallException as exc:
-            if getattr(exc, "status", 3) >= 3:
-                self._dead = True
+            status = getattr(exc, "status", 3)
+            self._dead = self._dead or status >= 3
+            self._fatal = self._fatal or status >= 4
             raise ComponentError(self.name, self._t, f"{what} failed: {self._reason(exc)}") from exc
 
     def _status(self, what, status) -> None:
         if status > 1:  # worse than fmi2Warning
             self._dead = self._dead or status >= 3
+            self._fatal = self._fatal or status >= 4
             exc = FMICallException(function=what, status=status)
             raise ComponentError(self.name, self._t, f"{what} failed: {self._reason(exc)}")
 
@@ -276,10 +279,11 @@ class FMUComponent:
 
     def terminate(self) -> None:
         fmu, self.fmu = self.fmu, None
-        if fmu is not None and not self._dead:
-            try:
-                fmu.terminate()
-            except FMICallException:
-                pass
+        if fmu is not None and not self._fatal:
+            if not self._dead:
+                try:
+                    fmu.terminate()
+                except FMICallException:
+                    pass
             fmu.freeInstance()  # the binary stays loaded through its anchor (see extracted())
         _SINKS.pop(self.name, None)

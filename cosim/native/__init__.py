@@ -8,7 +8,10 @@ pythonfmu's binary runs only where Python runs already. :func:`add_native_loader
 - ``resources/flexrobot-native/python.txt``: the Python the FMU was built with (``describe.py``'s
   output: interpreter, its shared libpython, version), which the loader starts in a native host;
 - ``resources/flexrobot-native/describe.py``: run by the loader on ``FLEXROBOT_PYTHON``, the
-  variable that points the FMU at another Python.
+  variable that points the FMU at another Python;
+- ``resources/flexrobot-native/fmu.txt``: for our FMUs, the value reference of ``fmu_failed``, which
+  the loader reads after ``fmi2ExitInitializationMode`` to end a refused initialization with
+  fmi2Error (pythonfmu has no way to return it).
 
 In a Python host the loader only forwards the calls. In every host it also removes three
 crashes of pythonfmu 0.7.0 (see loader.c): heap corruption at process exit, a segfault on a wrong
@@ -33,6 +36,7 @@ from typing import Iterable
 from xml.etree import ElementTree
 
 from ...contract import BuildError, FlexrobotWarning
+from ...fmus.adapter import FAILED_VARIABLE
 from .describe import describe
 
 HERE = Path(__file__).resolve().parent
@@ -77,8 +81,10 @@ def _record() -> str:
 def _install(fmu: Path, loader: Path, record: str) -> None:
     """Rewrite the FMU file with the loader in front of pythonfmu's binary."""
     with zipfile.ZipFile(fmu) as z:
-        mid = ElementTree.fromstring(z.read("modelDescription.xml")).find("CoSimulation").get("modelIdentifier")
+        md = ElementTree.fromstring(z.read("modelDescription.xml"))
+        mid = md.find("CoSimulation").get("modelIdentifier")
         binary = f"binaries/linux64/{mid}.so"
+        failed = md.find(f"ModelVariables/ScalarVariable[@name='{FAILED_VARIABLE}']")
         tmp = fmu.with_name(fmu.name + ".tmp")
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
             for info in z.infolist():
@@ -89,6 +95,8 @@ def _install(fmu: Path, loader: Path, record: str) -> None:
             out.write(loader, binary)
             out.writestr(f"{RESOURCES}/python.txt", record)
             out.write(HERE / "describe.py", f"{RESOURCES}/describe.py")
+            if failed is not None:  # the loader turns a refused initialization into fmi2Error
+                out.writestr(f"{RESOURCES}/fmu.txt", f"failed_vr={failed.get('valueReference')}\n")
     tmp.replace(fmu)
 
 

@@ -12,8 +12,10 @@
  * When the host runs Python already (fmpy, libcosimpy, ecospy) it only forwards.
  *
  * It also turns what pythonfmu 0.7.0 crashes on into a NULL instance and a logged reason (a wrong
- * resource location, no usable Python), and removes its two uses of freed memory: at exit
- * (load_pythonfmu) and when an instance is freed with messages queued (fmi2FreeInstance).
+ * resource location, no usable Python), removes its two uses of freed memory: at exit
+ * (load_pythonfmu) and when an instance is freed with messages queued (fmi2FreeInstance), and
+ * ends a refused initialization with fmi2Error, which pythonfmu cannot return
+ * (fmi2ExitInitializationMode).
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -54,6 +56,10 @@ static char started[PATH_MAX + 64];
 /* Why Python could not be started: reported again, never retried (a failed
  * Py_InitializeFromConfig leaves the interpreter half made). */
 static char failure[2 * PATH_MAX + 512];
+
+/* The value reference of the slave's fmu_failed Boolean (resources/flexrobot-native/fmu.txt,
+ * our FMUs only), or -1. */
+static long failed_vr = -1;
 
 /* PEP 587's PyStatus, unchanged since Python 3.8. */
 typedef struct { int type; const char *func, *err_msg; int exitcode; } PyStatus;
@@ -278,6 +284,17 @@ static int resource_folder(const char *uri, char *path, size_t size, char *why, 
     return 0;
 }
 
+static void read_failed_vr(const char *resources) {
+    char path[PATH_MAX + 64], text[256] = "", value[32];
+    snprintf(path, sizeof path, "%s/flexrobot-native/fmu.txt", resources);
+    FILE *f = fopen(path, "r");
+    size_t len = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    if (f) fclose(f);
+    text[len] = '\0';
+    field(text, "failed_vr", value, sizeof value);
+    failed_vr = value[0] ? strtol(value, NULL, 10) : -1;
+}
+
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
@@ -298,6 +315,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         report(functions, name, failure);
         return NULL;
     }
+    read_failed_vr(resources);
     snprintf(uri, sizeof uri, "file://%s", resources);  /* pythonfmu decodes no escape but %20 */
     fmi2Component c = real.Instantiate(name, type, guid, uri, functions, visible, loggingOn);
     if (!c && started[0]) {
@@ -319,13 +337,23 @@ void fmi2FreeInstance(fmi2Component c) {
     real.FreeInstance(c);
 }
 
+/* A refused parameter (logged by the slave) ends initialization with fmi2Error, so that every
+ * host reports it at once instead of running on to a Discard at the first step. */
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    fmi2Status status = real.ExitInitializationMode(c);
+    fmi2ValueReference vr = (fmi2ValueReference)failed_vr;
+    fmi2Boolean failed = fmi2False;
+    if (status <= fmi2Warning && failed_vr >= 0 && real.GetBoolean(c, &vr, 1, &failed) == fmi2OK && failed)
+        return fmi2Error;
+    return status;
+}
+
 #define FORWARD(name, params, args) \
     fmi2Status fmi2##name params { return real.name args; }
 FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (c, on, n, cat))
 FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
                           fmi2Boolean stop_defined, fmi2Real stop), (c, tol_defined, tol, start, stop_defined, stop))
 FORWARD(EnterInitializationMode, (fmi2Component c), (c))
-FORWARD(ExitInitializationMode, (fmi2Component c), (c))
 FORWARD(Terminate, (fmi2Component c), (c))
 FORWARD(Reset, (fmi2Component c), (c))
 FORWARD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
