@@ -95,7 +95,8 @@ def _run(args) -> int:
     out = args.out or default_results_dir(scenario.name, overrides, args.engine)
     summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
                            fmu_dir=args.fmu_dir, checks=not args.no_checks,
-                           progress=not args.quiet and sys.stderr.isatty())
+                           progress=not args.quiet and sys.stderr.isatty(),
+                           animation=True if args.animate else None)
     status = "completed" if summary["completed"] else f"stopped: {summary['stop_reason']}"
     print(f"{summary['scenario']}: {status} (t = {summary['t_end']:g} s, {summary['steps']} steps, "
           f"{summary['wall_time_s']:.2f} s wall, engine {summary['engine']})")
@@ -104,8 +105,19 @@ def _run(args) -> int:
         print("  final error [base, joint 1, joint 2]: " + ", ".join(f"{e:.3g}" for e in m["final_error"]) + " rad")
     for c in summary["checks"]:
         print(f"  {c['status'].upper():7s} {c['name']}: {c['detail']}")
-    print(f"  results in {out}/")
+    if "error" in (summary.get("animation") or {}):
+        print(f"warning: no animation: {summary['animation']['error']}", file=sys.stderr)
+    print(f"  results in {out}/ (report.html)")
     return 0 if summary["passed"] else 1
+
+
+def _animate(args) -> int:
+    from ..visuals.animate import animate_results
+
+    anim = animate_results(args.results_dir, args.out, scale=args.scale, joint_scale=args.joint_scale,
+                           fps=args.fps, speed=args.speed)
+    print(f"wrote {anim.path} ({anim.describe()})")
+    return 0
 
 
 def _explain(scenario, args) -> int:
@@ -154,6 +166,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--explain", action="store_true", help="print the evaluation order and each connection's delay, and stop")
     p.add_argument("--no-checks", action="store_true", help="do not evaluate the scenario's [[checks]]")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--animate", action="store_true",
+                   help="also write animation.gif (as output.animation = true in the scenario)")
+    p = command("animate", _animate, "draw the robot moving, from a run's results folder")
+    p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR",
+                   help="a results folder (results.csv, summary.json)")
+    p.add_argument("--out", type=Path, metavar="FILE.gif|.mp4",
+                   help="the animation to write (default RESULTS_DIR/animation.gif; .mp4 needs imageio-ffmpeg)")
+    p.add_argument("--scale", type=float, metavar="K",
+                   help="magnification of the link deflection (default: the largest deflection drawn as 5%% "
+                        "of the shorter link, rounded down to 1, 2 or 5 x 10^n)")
+    p.add_argument("--joint-scale", type=float, metavar="K",
+                   help="magnification of the joint deformation sigma (default: the largest drawn as 15 degrees, "
+                        "rounded down likewise)")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="X",
+                   help="simulated seconds per second of animation (default 1)")
     command("scenarios", _scenarios, "list the shipped scenarios")
     p = command("export", _export, "write a scenario as an SSP 1.0 package for other tools")
     p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or a shipped scenario's name")

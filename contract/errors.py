@@ -8,6 +8,8 @@
     │   ├── ScenarioError (ValueError)  a scenario, sweep or SSP file, or an override, is invalid:
     │   │                               every problem, each naming the file, the key and the reason
     │   ├── FMUError (ValueError)       a file is not an FMU the master can run
+    │   ├── ResultsError (ValueError)   a results folder lacks what a command needs (a file,
+    │   │                               the recorded variables), named with the folder
     │   └── UsageError                  a command-line argument is wrong
     ├── UnitError                       raised by a sampled-data unit (plant, controllers)
     │   ├── ParameterError (ValueError) a parameter has an invalid value
@@ -45,6 +47,11 @@ class ScenarioError(UserError, ValueError):
 
 class FMUError(UserError, ValueError):
     """The file is not a usable FMI 2.0 Co-Simulation FMU."""
+
+
+class ResultsError(UserError, ValueError):
+    """A results folder cannot serve the command: a file is missing or unreadable, or the
+    recorded variables it needs are absent (the message names the folder and what is missing)."""
 
 
 class UsageError(UserError):
@@ -89,5 +96,5 @@ class BuildError(FlexrobotError, RuntimeError):
 
 
 __all__ = ["BuildError", "ComponentError", "CosimError", "FMUError", "FlexrobotError",
-           "IntegrationError", "ParameterError", "ScenarioError", "StepError", "UnitError",
+           "IntegrationError", "ParameterError", "ResultsError", "ScenarioError", "StepError", "UnitError",
            "UsageError", "UserError"]

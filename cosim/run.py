@@ -16,16 +16,17 @@ import numpy as np
 
 from .components import make_components
 from .master import Master, coupling_report
-from .results import (evaluate_checks, metric_signals, metrics, prepare_output_dir, run_passed,
-                      signals, torque_bound, write_csv, write_json)
+from .results import (evaluate_checks, metric_signals, metrics, plant_record, prepare_output_dir,
+                      run_passed, signals, torque_bound, write_csv, write_json)
 from .scenario import Scenario, load_scenario
 
 
 def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str | None = None,
                  engine: str = "fmpy", fmu_dir: Path | str | None = None, progress: bool = False,
-                 plots: bool = True, checks: bool = True) -> dict:
+                 plots: bool = True, checks: bool = True, animation: bool | None = None) -> dict:
     """Run a scenario with parameter overrides (``{"slow.Qs_ddelta": 1.0}``) and return its
-    summary; with ``out_dir``, also write results.csv, summary.json and the plots there (the
+    summary; with ``out_dir``, also write results.csv, summary.json, the plots, report.html and,
+    with ``animation`` (default: the scenario's ``output.animation``), animation.gif there (the
     folder is checked for writing before the run).
 
     Raises ScenarioError for an invalid scenario, override, engine or output folder; a failing
@@ -36,7 +37,9 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     out = prepare_output_dir(out_dir, scenario.source) if out_dir is not None else None
     comps = make_components(scenario, engine, fmu_dir)
     refs = metric_signals(scenario)
-    record = scenario.record + [r for r in refs.values() if r not in scenario.record]
+    animation = scenario.animation if animation is None else bool(animation)
+    needed = list(refs.values()) + (_animated(scenario) if animation and out is not None else [])
+    record = scenario.record + [r for r in dict.fromkeys(needed) if r not in scenario.record]
     bar = _progress_bar(scenario.n_steps) if progress else None
     master = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
                     initialization=scenario.initialization, record=record,
@@ -50,7 +53,7 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
             bar.close()
     summary = _summary(scenario, overrides, engine, master, result, refs, checks)
     if out is not None:
-        summary["files"] = _write(out, scenario, result, summary, plots)
+        summary["files"] = _write(out, scenario, result, summary, plots, animation)
     return summary
 
 
@@ -76,6 +79,7 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
         "metrics": metrics(times, sig, bound),
         "checks": checks,
         "passed": run_passed(result, checks, scenario),
+        "plant": plant_record(scenario),
         "coupling": coupling_report(master.components, scenario.connections, scenario.algorithm,
                                     scenario.order),
         "experiment": {"start_time": scenario.start_time, "stop_time": scenario.stop_time,
@@ -86,20 +90,37 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
     }
 
 
-def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool) -> list[str]:
+def _animated(scenario: Scenario) -> list[str]:
+    """The built-in plant's coordinates, which the animation draws (recorded whatever
+    output.variables says)."""
+    from ..plant.declaration import COORDINATES
+
+    plant = plant_record(scenario)
+    return [f"{plant['instance']}.{n}" for n in COORDINATES] if plant else []
+
+
+def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, animation: bool) -> list[str]:
     write_csv(out / "results.csv", result.times, result.columns, result.array())
     files = ["results.csv", "summary.json"]
+    data = result.array()
+    cols = {c: data[:, i] for i, c in enumerate(result.columns)}
     if plots and result.times:
         from ..visuals.plots import plot_results
 
-        data = result.array()
-        cols = {c: data[:, i] for i, c in enumerate(result.columns)}
         bound = summary["metrics"].get("tau_oj_bound")
         files += [p.name for p in plot_results(np.asarray(result.times), cols, out,
                                                {"tau_oj": bound} if bound else None, title=scenario.name)]
-    summary["files"] = files
+    if animation and result.times:
+        from ..visuals.animate import run_animation
+
+        summary["animation"] = run_animation(out / "animation.gif", result.times, cols, summary)
+        files += ["animation.gif"] if "error" not in summary["animation"] else []
+    from ..visuals.report import write_report
+
+    summary["files"] = files + ["report.html"]
     write_json(out / "summary.json", summary)
-    return files
+    write_report(out, summary, files)
+    return summary["files"]
 
 
 def _progress_bar(n_steps: int):

@@ -1,0 +1,351 @@
+"""The robot moving: an animation of a run, drawn from its recorded states (``flexrobot animate``).
+
+Every frame shows, in the inertial frame with the system centre of mass at the origin (eq. 3):
+
+* the base B0: a square of side a = sqrt(6 J_0 / m_0), the uniform plate with the base's mass and
+  inertia, centred at r_0 and turned with the base; its spring, a zigzag from r_0 to the joint
+  O_1, of length l_0 + q_b (drawn to scale, its value printed);
+* the links B1, B2 as their deflected shapes (eq. 1), the deflection magnified by K::
+
+      p_i(s) = O_i + s e_i + K v_i(s) e_i',   v_i(s) = sum_j sin(j pi s / l_i) delta_ij,  0 <= s <= l_i
+
+  with the chord O_i -> O_i+1 (the undeformed link) drawn thin beside it;
+* the joints O_1, O_2, each with a tick at its motor's rotor angle: the link's chord turned by
+  K_sigma sigma_i (sigma_i = q_mi - q_i), so the tick lies on the link when the joint is rigid;
+* the end-effector path so far and the tip; the target, where qd_0..2 are recorded: the rigid
+  robot at q_d (no deformation), faint; the time and q_b, sigma_1, sigma_2.
+
+The positions r_0, O_1, O_2 and the tip are the plant's own kinematics
+(:func:`flexrobot.plant.base_position`, :func:`~flexrobot.plant.joint_positions`,
+:func:`~flexrobot.plant.end_effector_position`) and v_i is :func:`~flexrobot.plant.link_deflection`;
+the unit vectors are the chords of those positions (e_0 along r_0 -> O_1, e_i along O_i -> O_i+1,
+e_i' = e_i turned by +90 degrees), so no kinematics is derived twice.
+
+Frames are at t_0 + k speed / fps (k = 0, 1, ... up to the last recorded time): ``speed``
+simulated seconds per second of animation. Each frame's state is linearly interpolated between
+the two recorded samples around its time. The plant's parameters are those the run used:
+``summary.json["plant"]`` (written by every run), else the scenario read again from
+``summary["source"]`` with ``summary["overrides"]``, else the paper's defaults when the scenario
+has no built-in FlexibleSpaceRobot (:func:`run_parameters`).
+
+GIF through pillow (no external program); MP4 through the optional package ``imageio-ffmpeg``.
+Drawing is headless: one matplotlib Figure on an Agg canvas whose artists are updated per frame.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..contract import ResultsError, UsageError
+from ..plant.declaration import COORDINATES
+from ..plant.params import DEFAULT_PARAMS, PlantParams
+
+__all__ = ["Animation", "RobotShape", "animate_results", "default_scales", "frame_times",
+           "read_results", "robot_shape", "run_animation", "run_parameters", "write_animation"]
+
+#: points along each link where its deflected shape is evaluated
+SPAN_POINTS = 41
+#: the largest drawn link deflection, as a fraction of the shorter link, of the default K
+DEFLECTION_FRACTION = 0.05
+#: the largest drawn joint deformation (rad) of the default K_sigma (15 degrees)
+JOINT_ANGLE = math.radians(15.0)
+#: default frame size (pixels) and resolution
+SIZE, DPI = (640, 480), 100
+FORMATS = (".gif", ".mp4")
+_TARGETS = ("qd_0", "qd_1", "qd_2")
+
+
+@dataclass(frozen=True)
+class RobotShape:
+    """What one frame draws of the robot, in metres, inertial frame (centre of mass at the origin)."""
+
+    base: np.ndarray          #: r_0 (2,), the base's centre of mass
+    base_outline: np.ndarray  #: (5, 2) the base square, closed
+    joints: np.ndarray        #: (2, 2) [O_1, O_2]
+    links: tuple              #: (p_1 (n, 2), p_2 (n, 2)): the deflected links, s = 0 .. l_i
+    tip: np.ndarray           #: (2,) the end effector, p_2(l_2)
+    rotors: np.ndarray        #: (2, 2) unit vectors of the rotor ticks at O_1, O_2
+
+
+@dataclass(frozen=True)
+class Animation:
+    """What :func:`write_animation` wrote, and how."""
+
+    path: Path
+    frames: int
+    fps: float
+    speed: float
+    scale: float        #: K, the link deflection's magnification
+    joint_scale: float  #: K_sigma, the joint deformation's magnification
+    parameters: str     #: where the plant parameters came from
+
+    def record(self) -> dict:
+        """The summary.json entry: file name, frames, fps, speed, K, K_sigma, parameters."""
+        return {"file": self.path.name, "frames": self.frames, "fps": self.fps, "speed": self.speed,
+                "scale": self.scale, "joint_scale": self.joint_scale, "parameters": self.parameters}
+
+    def describe(self) -> str:
+        return (f"{self.frames} frames at {self.fps:g} fps, {self.speed:g} s per second; link "
+                f"deflection x{self.scale:g}, joint deformation x{self.joint_scale:g}; plant "
+                f"parameters from {self.parameters}")
+
+
+def _perp(u: np.ndarray) -> np.ndarray:
+    return np.array([-u[1], u[0]])
+
+
+def _unit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = b - a
+    return d / np.hypot(*d)
+
+
+def _turn(u: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
+
+
+def base_side(params: PlantParams) -> float:
+    """a = sqrt(6 J_0 / m_0) (m): the uniform square plate of the base's mass and inertia."""
+    return math.sqrt(6.0 * params.J_0 / params.m_0)
+
+
+def robot_shape(x, params: PlantParams = DEFAULT_PARAMS, scale: float = 1.0,
+                joint_scale: float = 1.0, n: int = SPAN_POINTS) -> RobotShape:
+    """The drawn robot at state x (10 coordinates, or the 20 of the state): the plant's positions
+    of base, joints and tip, the links p_i(s) = O_i + s e_i + scale v_i(s) e_i' at n points, and
+    the rotor ticks e_i turned by joint_scale sigma_i (module docstring)."""
+    from ..plant import base_position, end_effector_position, joint_positions, link_deflection
+
+    x = np.asarray(x, dtype=float)
+    r0 = base_position(x, params)
+    joints = joint_positions(x, params)
+    tip = end_effector_position(x, params)
+    ends = (joints[1], tip)
+    links, rotors = [], []
+    for i, (length, end) in enumerate(zip((params.l_1, params.l_2), ends)):
+        e = _unit(joints[i], end)
+        s = np.linspace(0.0, length, n)
+        v = scale * link_deflection(x, i + 1, s, params)
+        links.append(joints[i] + np.outer(s, e) + np.outer(v, _perp(e)))
+        rotors.append(_turn(e, joint_scale * (x[8 + i] - x[2 + i])))
+    e0 = _unit(r0, joints[0])
+    half = 0.5 * base_side(params)
+    corners = [(1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1)]
+    outline = np.array([r0 + half * (a * e0 + b * _perp(e0)) for a, b in corners])
+    return RobotShape(r0, outline, joints, tuple(links), tip, np.array(rotors))
+
+
+def frame_times(t0: float, t1: float, fps: float, speed: float) -> np.ndarray:
+    """t_0 + k speed / fps for k = 0, 1, ... while the time is within [t0, t1] (s)."""
+    dt = speed / fps
+    count = int(math.floor((t1 - t0) / dt * (1 + 1e-12) + 1e-9)) + 1
+    return t0 + dt * np.arange(max(count, 1))
+
+
+def _nice_floor(value: float) -> float:
+    """The largest of 1, 2, 5 x 10^n not above value, at least 1 (a drawing is never shrunk)."""
+    if not (math.isfinite(value) and value > 1.0):
+        return 1.0
+    exp = math.floor(math.log10(value))
+    return max(m * 10.0 ** exp for m in (1, 2, 5) if m * 10.0 ** exp <= value)
+
+
+def default_scales(states: np.ndarray, params: PlantParams) -> tuple[float, float]:
+    """(K, K_sigma) for states (m, 10+): the largest link deflection over the states drawn as
+    about DEFLECTION_FRACTION of the shorter link, the largest |sigma| as about JOINT_ANGLE;
+    rounded down to 1, 2 or 5 x 10^n, never below 1."""
+    from ..plant import link_deflection
+
+    peak = 0.0
+    for i, length in ((1, params.l_1), (2, params.l_2)):
+        s = np.linspace(0.0, length, SPAN_POINTS)
+        for x in states:
+            peak = max(peak, float(np.nanmax(np.abs(link_deflection(x, i, s, params)), initial=0.0)))
+    sigma = np.nanmax(np.abs(states[:, 8:10] - states[:, 2:4]), initial=0.0)
+    k = _nice_floor(DEFLECTION_FRACTION * min(params.l_1, params.l_2) / peak) if peak > 0 else 1.0
+    k_sigma = _nice_floor(JOINT_ANGLE / sigma) if sigma > 0 else 1.0
+    return k, k_sigma
+
+
+# ---- the recorded run ---------------------------------------------------------------------------
+
+def read_results(results_dir) -> tuple[np.ndarray, dict, dict]:
+    """(times (n,), {column: (n,) array}, summary) of a results folder; ResultsError naming the
+    folder and the file where results.csv or summary.json is missing or unreadable."""
+    folder = Path(results_dir)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder}: not a results folder (no such folder)")
+    csv, js = folder / "results.csv", folder / "summary.json"
+    try:
+        header = csv.open().readline().strip().split(",")
+        data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+        summary = json.loads(js.read_text())
+    except OSError as exc:
+        raise ResultsError(f"{folder}: cannot read {Path(exc.filename).name} ({exc.strerror})") from exc
+    except ValueError as exc:
+        raise ResultsError(f"{folder}: results.csv or summary.json is not readable ({exc})") from exc
+    if data.shape[0] == 0 or header[0] != "time" or data.shape[1] != len(header):
+        raise ResultsError(f"{folder}: results.csv has no recorded rows under a 'time' column")
+    return data[:, 0], {name: data[:, k] for k, name in enumerate(header) if k}, summary
+
+
+def run_parameters(summary: dict) -> tuple[PlantParams, str]:
+    """The plant parameters a run used and where they were found: summary.json["plant"], else
+    the scenario read again (summary["source"] with summary["overrides"]), else the paper's
+    defaults where that scenario has no built-in FlexibleSpaceRobot. A scenario that cannot be
+    read again raises its ScenarioError."""
+    if "plant" in summary:  # written by every run since it was added: None = no built-in plant
+        record = summary["plant"]
+        if record is None:
+            return DEFAULT_PARAMS, "the paper's defaults (the run has no built-in plant)"
+        return PlantParams(**record["parameters"]), "summary.json"
+    from ..cosim.results import plant_record
+    from ..cosim.scenario import load_scenario
+
+    record = plant_record(load_scenario(summary.get("source"), summary.get("overrides") or {}))
+    if record is None:
+        return DEFAULT_PARAMS, "the paper's defaults (the scenario has no built-in plant)"
+    return PlantParams(**record["parameters"]), f"the scenario {summary.get('source')}"
+
+
+def _instance_with(columns: dict, names, preferred: str | None) -> tuple[str | None, list[str]]:
+    """The instance whose columns hold the most of ``names`` (``preferred`` first on a tie) and
+    the names it lacks."""
+    instances = [preferred] if preferred else []
+    instances += [c.split(".", 1)[0] for c in columns if "." in c]
+    best, missing = None, list(names)
+    for inst in dict.fromkeys(instances):
+        lack = [n for n in names if f"{inst}.{n}" not in columns]
+        if len(lack) < len(missing):
+            best, missing = inst, lack
+    return best, missing
+
+
+def _states(columns: dict, times, at, instance: str | None, where: str) -> np.ndarray:
+    """The 10 coordinates at times ``at`` (m, 10), linearly interpolated; ResultsError naming
+    the variables the results lack."""
+    inst, missing = _instance_with(columns, COORDINATES, instance)
+    if missing:
+        names = ", ".join(f"{inst}.{n}" if inst else n for n in missing)
+        raise ResultsError(f"{where}: the animation needs the plant's coordinates; the results lack {names}")
+    return np.column_stack([np.interp(at, times, columns[f"{inst}.{n}"]) for n in COORDINATES])
+
+
+def _targets(columns: dict, times, at) -> np.ndarray | None:
+    """q_d at times ``at`` (m, 3) from the first instance recording qd_0..2, or None."""
+    inst, missing = _instance_with(columns, _TARGETS, None)
+    if missing:
+        return None
+    return np.column_stack([np.interp(at, times, columns[f"{inst}.{n}"]) for n in _TARGETS])
+
+
+def _check_options(path: Path, fps, speed, scale, joint_scale) -> None:
+    if path.suffix.lower() not in FORMATS:
+        raise UsageError(f"--out {path}: the animation is written as .gif or .mp4")
+    for name, value in (("--fps", fps), ("--speed", speed), ("--scale", scale),
+                        ("--joint-scale", joint_scale)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise UsageError(f"{name} {value!r}: must be a finite positive number")
+
+
+def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PARAMS, *,
+                    title: str = "", instance: str | None = None, scale: float | None = None,
+                    joint_scale: float | None = None, fps: float = 20.0, speed: float = 1.0,
+                    size: tuple[int, int] = SIZE, parameters: str = "the caller",
+                    source: str = "results") -> Animation:
+    """Write the animation of recorded columns ("<instance>.<variable>" -> (n,) at ``times``) to
+    ``path`` (.gif or .mp4); return what was written. ``instance``: the plant's instance name
+    (default: the one whose columns hold the coordinates). ``scale``/``joint_scale``: K and
+    K_sigma (default :func:`default_scales`). ``parameters``: where ``params`` came from, for
+    the record; ``source``: names the results in messages. UsageError for a bad option,
+    ResultsError where coordinates are missing."""
+    path = Path(path)
+    _check_options(path, fps, speed, scale, joint_scale)
+    times = np.asarray(times, dtype=float)
+    at = frame_times(float(times[0]), float(times[-1]), fps, speed)
+    states = _states(columns, times, at, instance, source)
+    k, k_sigma = default_scales(states, params)
+    k, k_sigma = scale or k, joint_scale or k_sigma
+    shapes = [robot_shape(x, params, k, k_sigma) for x in states]
+    qd = _targets(columns, times, at)
+    from ..plant import rest_state
+
+    goals = None if qd is None else [robot_shape(rest_state(q), params) for q in qd]
+    from .draw import render_frames
+
+    images = render_frames(shapes, goals, at, states, params, k, k_sigma, title, size)
+    if path.suffix.lower() == ".gif":
+        _write_gif(path, images, fps)
+    else:
+        _write_mp4(path, images, fps, size)
+    return Animation(path, len(at), float(fps), float(speed), k, k_sigma, parameters)
+
+
+def _write_gif(path: Path, images, fps: float) -> None:
+    """An endless GIF; every frame mapped onto the first frame's palette (no flicker, fast)."""
+    from PIL import Image
+
+    first = None
+    frames = []
+    for rgb in images:
+        im = Image.fromarray(rgb)
+        if first is None:
+            first = im.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+            frames.append(first)
+        else:
+            frames.append(im.quantize(palette=first, dither=Image.Dither.NONE))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=1000.0 / fps, loop=0)
+
+
+def _write_mp4(path: Path, images, fps: float, size) -> None:
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise UsageError(f"--out {path}: MP4 needs the package imageio-ffmpeg "
+                         "(pip install imageio-ffmpeg); GIF needs nothing more") from exc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = imageio_ffmpeg.write_frames(str(path), size, fps=fps, macro_block_size=1,
+                                         output_params=["-pix_fmt", "yuv420p"])
+    writer.send(None)
+    try:
+        for rgb in images:
+            writer.send(np.ascontiguousarray(rgb))
+    finally:
+        writer.close()
+
+
+def animate_results(results_dir, out=None, *, scale: float | None = None,
+                    joint_scale: float | None = None, fps: float = 20.0,
+                    speed: float = 1.0) -> Animation:
+    """The animation of a results folder (results.csv and summary.json), written to ``out``
+    (default RESULTS_DIR/animation.gif); see :func:`write_animation` for the options."""
+    folder = Path(results_dir)
+    out = Path(out) if out is not None else folder / "animation.gif"
+    _check_options(out, fps, speed, scale, joint_scale)
+    times, columns, summary = read_results(folder)
+    params, origin = run_parameters(summary)
+    plant = summary.get("plant") or {}
+    return write_animation(out, times, columns, params, title=str(summary.get("scenario", "")),
+                           instance=plant.get("instance"), scale=scale, joint_scale=joint_scale,
+                           fps=fps, speed=speed, parameters=origin, source=str(folder))
+
+
+def run_animation(path, times, columns: dict, summary: dict) -> dict:
+    """The animation a run writes with its results (``output.animation``), with the defaults:
+    its summary.json entry (:meth:`Animation.record`), or ``{"error": reason}`` where the
+    recorded variables cannot be drawn (the run's other files are written all the same)."""
+    params, origin = run_parameters(summary)
+    plant = summary.get("plant") or {}
+    try:
+        anim = write_animation(path, times, columns, params, title=str(summary.get("scenario", "")),
+                               instance=plant.get("instance"), parameters=origin,
+                               source=str(Path(path).parent))
+    except ResultsError as exc:
+        return {"error": str(exc)}
+    return anim.record()
