@@ -57,6 +57,8 @@ JOINT_ANGLE = math.radians(15.0)
 #: default frame size (pixels) and resolution
 SIZE, DPI = (640, 480), 100
 FORMATS = (".gif", ".mp4")
+#: GIF frames shorter than 2/100 s are shown at 1/10 s by browsers
+MAX_GIF_FPS = 50
 _TARGETS = ("qd_0", "qd_1", "qd_2")
 
 
@@ -247,6 +249,9 @@ def _targets(columns: dict, times, at) -> np.ndarray | None:
 def _check_options(path: Path, fps, speed, scale, joint_scale) -> None:
     if path.suffix.lower() not in FORMATS:
         raise UsageError(f"--out {path}: the animation is written as .gif or .mp4")
+    if path.suffix.lower() == ".gif" and fps is not None and fps > MAX_GIF_FPS:
+        raise UsageError(f"--fps {fps:g}: a GIF shows at most {MAX_GIF_FPS} frames per second "
+                         "(viewers slow down shorter frames); write .mp4 for more")
     for name, value in (("--fps", fps), ("--speed", speed), ("--scale", scale),
                         ("--joint-scale", joint_scale)):
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -256,7 +261,7 @@ def _check_options(path: Path, fps, speed, scale, joint_scale) -> None:
 def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PARAMS, *,
                     title: str = "", instance: str | None = None, scale: float | None = None,
                     joint_scale: float | None = None, fps: float = 20.0, speed: float = 1.0,
-                    size: tuple[int, int] = SIZE, parameters: str = "the caller",
+                    size: tuple[int, int] = SIZE, parameters: str | None = None,
                     source: str = "results") -> Animation:
     """Write the animation of recorded columns ("<instance>.<variable>" -> (n,) at ``times``) to
     ``path`` (.gif or .mp4); return what was written. ``instance``: the plant's instance name
@@ -269,7 +274,8 @@ def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PA
     times = np.asarray(times, dtype=float)
     at = frame_times(float(times[0]), float(times[-1]), fps, speed)
     states = _states(columns, times, at, instance, source)
-    k, k_sigma = default_scales(states, params)
+    if scale is None or joint_scale is None:  # from every recorded sample: the same for any fps
+        k, k_sigma = default_scales(_states(columns, times, times, instance, source), params)
     k, k_sigma = scale or k, joint_scale or k_sigma
     shapes = [robot_shape(x, params, k, k_sigma) for x in states]
     qd = _targets(columns, times, at)
@@ -283,7 +289,16 @@ def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PA
         _write_gif(path, images, fps)
     else:
         _write_mp4(path, images, fps, size)
-    return Animation(path, len(at), float(fps), float(speed), k, k_sigma, parameters)
+    origin = parameters or ("the paper's defaults" if params == DEFAULT_PARAMS else "the caller")
+    return Animation(path, len(at), float(fps), float(speed), k, k_sigma, origin)
+
+
+def gif_durations(n: int, fps: float) -> list[int]:
+    """Frame durations (ms) of n frames at fps: GIF counts in hundredths of a second, so frame k
+    lasts round(100 (k+1) / fps) - round(100 k / fps) of them, which keeps frame k at k / fps
+    to within 5 ms (12, 13, 13, 12 cs at 8 fps)."""
+    edges = np.round(100.0 * np.arange(n + 1) / fps).astype(int)
+    return (10 * np.diff(edges)).tolist()
 
 
 def _write_gif(path: Path, images, fps: float) -> None:
@@ -300,7 +315,8 @@ def _write_gif(path: Path, images, fps: float) -> None:
         else:
             frames.append(im.quantize(palette=first, dither=Image.Dither.NONE))
     path.parent.mkdir(parents=True, exist_ok=True)
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=1000.0 / fps, loop=0)
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=gif_durations(len(frames), fps),
+                   loop=0)
 
 
 def _write_mp4(path: Path, images, fps: float, size) -> None:
@@ -310,8 +326,7 @@ def _write_mp4(path: Path, images, fps: float, size) -> None:
         raise UsageError(f"--out {path}: MP4 needs the package imageio-ffmpeg "
                          "(pip install imageio-ffmpeg); GIF needs nothing more") from exc
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = imageio_ffmpeg.write_frames(str(path), size, fps=fps, macro_block_size=1,
-                                         output_params=["-pix_fmt", "yuv420p"])
+    writer = imageio_ffmpeg.write_frames(str(path), size, fps=fps, macro_block_size=1)
     writer.send(None)
     try:
         for rgb in images:

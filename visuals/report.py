@@ -341,7 +341,8 @@ def _column_summary(columns: list[str], rows: list[dict]) -> str:
     for c in columns:
         values = [r.get(c) for r in rows]
         nums = [x for x in map(_number, values) if x is not None]
-        if c != "run" and nums and len(nums) == sum(_number(v) is not None or v is None for v in values):
+        missing = sum(v is None or (isinstance(v, float) and math.isnan(v)) for v in values)
+        if c != "run" and nums and len(nums) + missing == len(values):
             stats = [len(nums), min(nums), statistics.median(nums), statistics.fmean(nums), max(nums)]
             out.append([_cell(c), *(_cell(s) for s in stats), "<td></td>"])
         elif c != "run":
