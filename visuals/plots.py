@@ -59,7 +59,7 @@ _FIGURES = (
                             (f"qd_{i}", f"desired $q_{{d,{i}}}$", dict(color="k", lw=1.1, ls=":")),
                             (f"qh_{i}", f"hybrid $q_{{h,{i}}}$", dict(color="tab:orange", lw=1.0, ls="--"))],
        None, _AXIS[i]) for i in range(3)]),
-    ("error_log10.png", "Tracking error convergence: log10 |q_d − q|, q in rad",
+    ("error_log10.png", r"Tracking error convergence: $\log_{10}|q_d - q|$, q in rad",
      [(f"log₁₀|e{_sub(i)}| (rad)", [(f"_log10_e_{i}", rf"$\log_{{10}}|q_{{d,{i}}} - q_{i}|$", _BLUE)], None, _AXIS[i])
       for i in range(3)]),
     ("base_joint_deformation.png", "Flexible vibration of the base and the joints",
@@ -239,6 +239,9 @@ def _finish(ax, ylabel: str, sub: str):
     # fixed label positions, aligned across panels (automatic ones cost a tick-box search per draw)
     ax.yaxis.set_label_coords(-_YLABEL / (_WIDTH - _LEFT - _RIGHT), 0.5)
     ax.yaxis.set_major_locator(_locator(5))
+    # values below 1e-3 (modal coordinates, small errors) as mantissas with a "×10⁻⁴" above the
+    # axis: "-0.00025" is wider than the room left of the axis and ran into the y label
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useMathText=True)
     # the offset/scale text ("1e-5") above the tick labels, left of the subtitle
     ax.yaxis.get_offset_text().set(x=-0.005, horizontalalignment="right", fontsize=8)
     if sub:
