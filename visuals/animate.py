@@ -286,7 +286,7 @@ def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PA
 
     images = render_frames(shapes, goals, at, states, params, k, k_sigma, title, size)
     if path.suffix.lower() == ".gif":
-        _write_gif(path, images, fps)
+        _write_gif(path, images, fps, len(at))
     else:
         _write_mp4(path, images, fps, size)
     origin = parameters or ("the paper's defaults" if params == DEFAULT_PARAMS else "the caller")
@@ -301,22 +301,16 @@ def gif_durations(n: int, fps: float) -> list[int]:
     return (10 * np.diff(edges)).tolist()
 
 
-def _write_gif(path: Path, images, fps: float) -> None:
-    """An endless GIF; every frame mapped onto the first frame's palette (no flicker, fast)."""
+def _write_gif(path: Path, images, fps: float, n: int) -> None:
+    """An endless GIF of n frames; each mapped onto the first frame's palette (no flicker, fast)
+    and handed to pillow as it is drawn, so that only pillow's own copy of the frames is held."""
     from PIL import Image
 
-    first = None
-    frames = []
-    for rgb in images:
-        im = Image.fromarray(rgb)
-        if first is None:
-            first = im.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-            frames.append(first)
-        else:
-            frames.append(im.quantize(palette=first, dither=Image.Dither.NONE))
+    images = iter(images)
+    first = Image.fromarray(next(images)).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    rest = (Image.fromarray(rgb).quantize(palette=first, dither=Image.Dither.NONE) for rgb in images)
     path.parent.mkdir(parents=True, exist_ok=True)
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=gif_durations(len(frames), fps),
-                   loop=0)
+    first.save(path, save_all=True, append_images=rest, duration=gif_durations(n, fps), loop=0)
 
 
 def _write_mp4(path: Path, images, fps: float, size) -> None:

@@ -110,9 +110,13 @@ def _figure(size, limits, goals_shown: bool, k: float, k_sigma: float):
 
 
 def _decimals(times) -> int:
-    """Decimals of the time readout that tell consecutive frames apart (at least 2)."""
+    """Decimals of the time readout: the frame interval's own where it has at most 6 (0.05 s:
+    2, 0.025 s: 3), else enough to tell consecutive frames apart; at least 2."""
     dt = float(times[1] - times[0]) if len(times) > 1 else 1.0
-    return max(2, int(math.ceil(-math.log10(dt) - 1e-9)) + 1) if dt > 0 else 2
+    for d in range(2, 7):
+        if abs(round(dt, d) - dt) <= 1e-9 * dt:
+            return d
+    return max(2, math.ceil(-math.log10(dt / 2)))
 
 
 def _update(art, shape, goal, path_xy, spring_width: float, tick: float) -> None:
