@@ -168,7 +168,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--animate", action="store_true",
                    help="also write animation.gif (as output.animation = true in the scenario)")
-    p = command("animate", _animate, "draw the robot moving, from a run's results folder")
+    _animate_arguments(command("animate", _animate, "draw the robot moving, from a run's results folder"))
+    command("scenarios", _scenarios, "list the shipped scenarios")
+    p = command("export", _export, "write a scenario as an SSP 1.0 package for other tools")
+    p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or a shipped scenario's name")
+    p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the SSP package to write")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
+    overrides(p, "override a parameter or key before exporting, e.g. experiment.stop_time=5")
+    return parser
+
+
+def _animate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR",
                    help="a results folder (results.csv, summary.json)")
     p.add_argument("--out", type=Path, metavar="FILE.gif|.mp4",
@@ -179,16 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--joint-scale", type=float, metavar="K",
                    help="magnification of the joint deformation sigma (default: the largest drawn as 15 degrees, "
                         "rounded down likewise)")
-    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20, at most 50 for GIF)")
     p.add_argument("--speed", type=float, default=1.0, metavar="X",
                    help="simulated seconds per second of animation (default 1)")
-    command("scenarios", _scenarios, "list the shipped scenarios")
-    p = command("export", _export, "write a scenario as an SSP 1.0 package for other tools")
-    p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or a shipped scenario's name")
-    p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the SSP package to write")
-    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
-    overrides(p, "override a parameter or key before exporting, e.g. experiment.stop_time=5")
-    return parser
 
 
 def _report(exc: BaseException, debug: bool) -> int:

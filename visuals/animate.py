@@ -249,13 +249,13 @@ def _targets(columns: dict, times, at) -> np.ndarray | None:
 def _check_options(path: Path, fps, speed, scale, joint_scale) -> None:
     if path.suffix.lower() not in FORMATS:
         raise UsageError(f"--out {path}: the animation is written as .gif or .mp4")
-    if path.suffix.lower() == ".gif" and fps is not None and fps > MAX_GIF_FPS:
-        raise UsageError(f"--fps {fps:g}: a GIF shows at most {MAX_GIF_FPS} frames per second "
-                         "(viewers slow down shorter frames); write .mp4 for more")
     for name, value in (("--fps", fps), ("--speed", speed), ("--scale", scale),
                         ("--joint-scale", joint_scale)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise UsageError(f"{name} {value!r}: must be a finite positive number")
+    if path.suffix.lower() == ".gif" and fps > MAX_GIF_FPS:
+        raise UsageError(f"--fps {fps:g}: a GIF shows at most {MAX_GIF_FPS} frames per second "
+                         "(viewers slow down shorter frames); write .mp4 for more")
 
 
 def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PARAMS, *,
@@ -274,9 +274,11 @@ def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PA
     times = np.asarray(times, dtype=float)
     at = frame_times(float(times[0]), float(times[-1]), fps, speed)
     states = _states(columns, times, at, instance, source)
+    auto = (None, None)
     if scale is None or joint_scale is None:  # from every recorded sample: the same for any fps
-        k, k_sigma = default_scales(_states(columns, times, times, instance, source), params)
-    k, k_sigma = scale or k, joint_scale or k_sigma
+        auto = default_scales(_states(columns, times, times, instance, source), params)
+    k = scale if scale is not None else auto[0]
+    k_sigma = joint_scale if joint_scale is not None else auto[1]
     shapes = [robot_shape(x, params, k, k_sigma) for x in states]
     qd = _targets(columns, times, at)
     from ..plant import rest_state

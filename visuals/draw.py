@@ -146,12 +146,15 @@ def render_frames(shapes, goals, times, states, params, k: float, k_sigma: float
     from :func:`.animate.robot_shape`, times (s) and states (m, 10) for the readouts."""
     from matplotlib import rc_context
 
-    reach = params.l_0 + params.l_1 + params.l_2 + math.sqrt(6.0 * params.J_0 / params.m_0)
+    # no point of the robot is farther from the centre of mass than the chain from a base corner
+    # to the tip is long (q_b allowed 25 % of it): points beyond have diverged and are not framed
+    corner = math.sqrt(3.0 * params.J_0 / params.m_0)  # half the diagonal of the base square
+    reach = 1.25 * (corner + params.l_0 + params.l_1 + params.l_2)
     tips = np.array([s.tip for s in shapes])
     d = _decimals(times)
     title = str(title or "").replace("$", r"\$")
     with rc_context(_STYLE):
-        fig, canvas, art = _figure(size, _limits(shapes, goals, 2 * reach), goals is not None, k, k_sigma)
+        fig, canvas, art = _figure(size, _limits(shapes, goals, reach), goals is not None, k, k_sigma)
         tick = TICK * min(params.l_1, params.l_2)
         moving = [a for key, v in art.items() for a in (v if isinstance(v, list) else [v])]
         moving.sort(key=lambda a: a.get_zorder())  # stable: creation order within a layer
@@ -164,8 +167,8 @@ def render_frames(shapes, goals, times, states, params, k: float, k_sigma: float
                     SPRING_WIDTH * params.l_0, tick)
             x = states[j]
             art["title"].set_text(f"{title}: t = {times[j]:.{d}f} s" if title else f"t = {times[j]:.{d}f} s")
-            art["readout"].set_text(f"q_b = {x[0]:+.4f} m\nσ₁  = {x[8] - x[2]:+.4f} rad\n"
-                                    f"σ₂  = {x[9] - x[3]:+.4f} rad")
+            art["readout"].set_text(f"q_b = {x[0]:+.4g} m\nσ₁  = {x[8] - x[2]:+.4g} rad\n"
+                                    f"σ₂  = {x[9] - x[3]:+.4g} rad")
             canvas.restore_region(still)
             for a in moving:
                 fig.draw_artist(a)
