@@ -230,6 +230,33 @@ def test_parameters_from_the_summary_the_scenario_or_the_defaults():
     assert params == DEFAULT_PARAMS and origin.startswith("the paper's defaults")
 
 
+def test_plant_record_of_a_builtin_plant_and_of_an_fmu_file():
+    from types import SimpleNamespace
+
+    from flexrobot.contract import VarInfo
+    from flexrobot.cosim.results import plant_record
+    from flexrobot.cosim.scenario import load_scenario
+    from flexrobot.cosim.scenario.spec import ComponentSpec
+
+    record = plant_record(load_scenario("paper-ilrci", {"plant.k_b": 700.0}))
+    assert record["instance"] == "plant"
+    assert record["parameters"] == {**{f: getattr(DEFAULT_PARAMS, f) for f in record["parameters"]}, "k_b": 700.0}
+    # an FMU file with the plant's parameters (start values from its model description) and outputs
+    variables = {n: VarInfo(n, "parameter", start=getattr(DEFAULT_PARAMS, n)) for n in record["parameters"]}
+    variables["l_0"] = VarInfo("l_0", "parameter", start=1.4)
+    variables["printed_modal_stiffness"] = VarInfo("printed_modal_stiffness", "parameter", "Boolean", start="true")
+    variables.update({n: VarInfo(n, "output") for n in COORDINATES})
+    other = ComponentSpec("ctl", "/x/Other.fmu", False, {})
+    robot = ComponentSpec("robot", "/x/FlexibleSpaceRobot.fmu", False, {"l_1": 1.1})
+    scenario = SimpleNamespace(components={"ctl": other, "robot": robot},
+                               variables={"ctl": {"l_1": VarInfo("l_1", "parameter")}, "robot": variables})
+    record = plant_record(scenario)
+    assert record["instance"] == "robot"
+    p = record["parameters"]
+    assert (p["l_0"], p["l_1"], p["l_2"], p["printed_modal_stiffness"]) == (1.4, 1.1, 1.5, True)
+    assert plant_record(SimpleNamespace(components={"ctl": other}, variables={"ctl": {}})) is None
+
+
 def test_the_animation_uses_the_runs_lengths(tmp_path):
     _results(tmp_path / "run")
     times, columns, summary = animate.read_results(tmp_path / "run")
