@@ -293,6 +293,16 @@ def test_a_run_writes_its_animation_and_report(tmp_path):
     assert "animation" not in quiet and quiet["files"] == ["results.csv", "summary.json", "report.html"]
 
 
+def test_a_run_whose_plant_cannot_be_drawn_says_why(tmp_path):
+    t, cols = _results(tmp_path / "run", t_end=0.1, drop=("q_b",))
+    entry = animate.run_animation(tmp_path / "run" / "animation.gif", t, cols, {"plant": None})
+    assert entry == {"error": f"{tmp_path / 'run'}: the animation needs the plant's coordinates; "
+                              "the results lack plant.q_b"}
+    assert not (tmp_path / "run" / "animation.gif").exists()
+    page = _parse(report.render_report(tmp_path / "run", {"animation": entry}, ["results.csv"]))
+    assert f"Not written: {entry['error']}" in "".join(page.text)
+
+
 # ---- the report pages, parsed ------------------------------------------------------------------
 
 class _Page(HTMLParser):

@@ -31,8 +31,8 @@ __all__ = ["render_report", "render_sweep_report", "write_report", "write_sweep_
 REPORT = "report.html"
 #: embedded file types: suffix -> MIME type
 MEDIA = {".png": "image/png", ".gif": "image/gif", ".mp4": "video/mp4"}
-#: runs shown in a sweep's table (all are summarised)
-MAX_ROWS = 500
+#: runs shown in a sweep's table (all are summarised); up to OPEN_ROWS it is shown unfolded
+MAX_ROWS, OPEN_ROWS = 500, 50
 _AXES = ("base attitude q<sub>0</sub>", "joint 1 q<sub>1</sub>", "joint 2 q<sub>2</sub>")
 #: deformation name -> (HTML symbol, unit)
 _DEFORMATIONS = {"q_b": ("q<sub>b</sub>", "m"), "sigma_1": ("σ<sub>1</sub>", "rad"),
@@ -143,7 +143,7 @@ def _checks(checks: list[dict] | None) -> str:
 
 
 def _images(folder: Path, names, captions: dict | None = None) -> str:
-    names = [n for n in names if Path(n).suffix.lower() in (".png",) and (folder / n).is_file()]
+    names = [n for n in names if Path(n).suffix.lower() == ".png" and (folder / n).is_file()]
     if not names:
         return "<p>No figures were written.</p>"
     return "".join(_media(folder / n, (captions or {}).get(n, escape(n))) for n in names)
@@ -197,7 +197,7 @@ def _metrics(m: dict) -> str:
 
 def _deformations(m: dict) -> str:
     peak, rms = m.get("peak_deformation") or {}, m.get("rms_deformation") or {}
-    names = [n for n in dict.fromkeys([*peak, *rms])]
+    names = list(dict.fromkeys([*peak, *rms]))
     if not names:
         return ""
     rows = [[f"<td>{_DEFORMATIONS.get(n, (escape(n),))[0]}</td>",
@@ -248,7 +248,9 @@ def _animation(folder: Path, summary: dict, files) -> str:
     names = [n for n in files if Path(n).suffix.lower() in (".gif", ".mp4") and (folder / n).is_file()]
     if not names:
         why = info.get("error") if isinstance(info, dict) else None
-        return f"<p>Not written{': ' + escape(str(why)) if why else ' (flexrobot animate RESULTS_DIR, or output.animation = true).'}</p>"
+        if why:
+            return f"<p>Not written: {escape(str(why))}</p>"
+        return "<p>Not written (flexrobot run --animate, output.animation = true, or flexrobot animate).</p>"
     caption = ("The robot drawn from the recorded states (centre of mass at the origin); "
                f"{_text(info.get('frames'))} frames at {_text(info.get('fps'))} fps, "
                f"{_text(info.get('speed'))} simulated s per s; link deflection ×{_text(info.get('scale'))}, "
@@ -358,7 +360,8 @@ def _runs_table(columns: list[str], rows: list[dict]) -> str:
     shown = rows[:MAX_ROWS]
     note = f"<p>The first {MAX_ROWS} of {len(rows)} runs (runs.csv holds them all).</p>" if len(rows) > MAX_ROWS else ""
     table = _table([escape(c) for c in columns], [[_cell(r.get(c)) for c in columns] for r in shown])
-    return note + f"<details><summary>every run ({len(rows)})</summary>{table}</details>"
+    opened = " open" if len(rows) <= OPEN_ROWS else ""
+    return note + f"<details{opened}><summary>every run ({len(rows)})</summary>{table}</details>"
 
 
 def _sweep_overview(sweep: dict, rows: list[dict]) -> str:
