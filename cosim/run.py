@@ -91,8 +91,8 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
 
 
 def _animated(scenario: Scenario) -> list[str]:
-    """The built-in plant's coordinates, which the animation draws (recorded whatever
-    output.variables says)."""
+    """The plant's coordinates (see plant_record), which the animation draws: recorded whatever
+    output.variables says."""
     from ..plant.declaration import COORDINATES
 
     plant = plant_record(scenario)
@@ -100,9 +100,9 @@ def _animated(scenario: Scenario) -> list[str]:
 
 
 def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, animation: bool) -> list[str]:
-    write_csv(out / "results.csv", result.times, result.columns, result.array())
-    files = ["results.csv", "summary.json"]
     data = result.array()
+    write_csv(out / "results.csv", result.times, result.columns, data)
+    files = ["results.csv", "summary.json"]
     cols = {c: data[:, i] for i, c in enumerate(result.columns)}
     if plots and result.times:
         from ..visuals.plots import plot_results

@@ -32,11 +32,15 @@ class Browser:
         self.proc = subprocess.Popen([str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}",
                                       f"--window-size={width},{height}", "about:blank"],
                                      stdout=self.log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        port, path = self._endpoint(profile / "DevToolsActivePort")
-        self.ws = websocket.create_connection(f"ws://127.0.0.1:{port}{path}", timeout=timeout)
-        self._id, self.events, self.session = 0, [], None
-        target = self.send("Target.createTarget", url="about:blank")["targetId"]
-        self.session = self.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        self.ws, self._id, self.events, self.session = None, 0, [], None
+        try:
+            port, path = self._endpoint(profile / "DevToolsActivePort")
+            self.ws = websocket.create_connection(f"ws://127.0.0.1:{port}{path}", timeout=timeout)
+            target = self.send("Target.createTarget", url="about:blank")["targetId"]
+            self.session = self.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        except BaseException:
+            self.close()  # never leave the browser running
+            raise
 
     def _endpoint(self, active: Path) -> tuple[str, str]:
         """Chromium writes its port and browser path into the profile once it listens."""
@@ -102,7 +106,8 @@ class Browser:
 
     def close(self) -> None:
         try:
-            self.ws.close()
+            if self.ws is not None:
+                self.ws.close()
         finally:
             self.proc.terminate()
             try:
