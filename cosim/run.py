@@ -19,16 +19,18 @@ import numpy as np
 from ..contract import unit_class
 from .components import make_components
 from .master import Master, coupling_report
-from .results import (evaluate_checks, metric_signals, metrics, prepare_output_dir, run_passed,
-                      signals, torque_bound, write_csv, write_json)
+from .results import (evaluate_checks, metric_signals, metrics, plant_record, prepare_output_dir,
+                      run_passed, signals, torque_bound, write_csv, write_json)
 from .scenario import Scenario, load_scenario
 
 
 def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str | None = None,
                  engine: str = "fmpy", fmu_dir: Path | str | None = None, progress: bool = False,
-                 plots: bool = True, checks: bool = True, notify=None) -> dict:
+                 plots: bool = True, checks: bool = True, animation: bool | None = None,
+                 notify=None) -> dict:
     """Run a scenario with parameter overrides (``{"slow.Qs_ddelta": 1.0}``) and return its
-    summary; with ``out_dir``, also write results.csv, summary.json and the plots there (the
+    summary; with ``out_dir``, also write results.csv, summary.json, the plots, report.html and,
+    with ``animation`` (default: the scenario's ``output.animation``), animation.gif there (the
     folder is checked for writing before the run).
 
     Raises ScenarioError for an invalid scenario, override, engine or output folder; a failing
@@ -41,7 +43,9 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     comps = make_components(scenario, engine, fmu_dir, notify)
     warm_up(scenario, notify)
     refs = metric_signals(scenario)
-    record = scenario.record + [r for r in refs.values() if r not in scenario.record]
+    animation = scenario.animation if animation is None else bool(animation)
+    needed = list(refs.values()) + (_animated(scenario) if animation and out is not None else [])
+    record = scenario.record + [r for r in dict.fromkeys(needed) if r not in scenario.record]
     bar = _progress_bar(scenario.n_steps) if progress else None
     master = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
                     initialization=scenario.initialization, iterations=scenario.iterations,
@@ -56,7 +60,7 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
             bar.close()
     summary = _summary(scenario, overrides, engine, master, result, refs, checks)
     if out is not None:
-        summary["files"] = _write(out, scenario, result, summary, plots)
+        summary["files"] = _write(out, scenario, result, summary, plots, animation)
     return summary
 
 
@@ -109,6 +113,7 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
         "metrics": metrics(times, sig, bound),
         "checks": checks,
         "passed": run_passed(result, checks, scenario),
+        "plant": plant_record(scenario),
         "coupling": _coupling(master, scenario, result),
         "experiment": {"start_time": scenario.start_time, "stop_time": scenario.stop_time,
                        "step_size": scenario.step_size, "algorithm": scenario.algorithm,
@@ -126,20 +131,37 @@ def _coupling(master, scenario: Scenario, result) -> dict:
     return report
 
 
-def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool) -> list[str]:
-    write_csv(out / "results.csv", result.times, result.columns, result.array())
+def _animated(scenario: Scenario) -> list[str]:
+    """The plant's coordinates (see plant_record), which the animation draws: recorded whatever
+    output.variables says."""
+    from ..plant.declaration import COORDINATES
+
+    plant = plant_record(scenario)
+    return [f"{plant['instance']}.{n}" for n in COORDINATES] if plant else []
+
+
+def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, animation: bool) -> list[str]:
+    data = result.array()
+    write_csv(out / "results.csv", result.times, result.columns, data)
     files = ["results.csv", "summary.json"]
+    cols = {c: data[:, i] for i, c in enumerate(result.columns)}
     if plots and result.times:
         from ..visuals.plots import plot_results
 
-        data = result.array()
-        cols = {c: data[:, i] for i, c in enumerate(result.columns)}
         bound = summary["metrics"].get("tau_oj_bound")
         files += [p.name for p in plot_results(np.asarray(result.times), cols, out,
                                                {"tau_oj": bound} if bound else None, title=scenario.name)]
-    summary["files"] = files
+    if animation and result.times:
+        from ..visuals.animate import run_animation
+
+        summary["animation"] = run_animation(out / "animation.gif", result.times, cols, summary)
+        files += ["animation.gif"] if "error" not in summary["animation"] else []
+    from ..visuals.report import write_report
+
+    summary["files"] = files + ["report.html"]
     write_json(out / "summary.json", summary)
-    return files
+    write_report(out, summary, files)
+    return summary["files"]
 
 
 def _progress_bar(n_steps: int):
