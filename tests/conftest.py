@@ -1,5 +1,6 @@
 """Shared fixtures: the FMUs are built once per test session from the installed code."""
 
+import ctypes
 import json
 import os
 import subprocess
@@ -9,8 +10,25 @@ from pathlib import Path
 import pytest
 
 WORKER = Path(__file__).with_name("fmu_worker.py")
+LIBTBB = "libtbb.so.12"
 TOYS_DIR = Path(__file__).with_name("toy_fmus")
 TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")
+
+
+def have_libtbb() -> bool:
+    """Whether ecospy's native library can load: it needs libtbb.so.12, which pip does not install."""
+    try:
+        ctypes.CDLL(LIBTBB)
+        return True
+    except OSError:
+        return False
+
+
+def require_libtbb() -> None:
+    """Skip, saying why, where ecos cannot run."""
+    if not have_libtbb():
+        pytest.skip(f"ecos (ecospy) needs {LIBTBB}, which pip does not install: on Debian, "
+                    f"apt-get install libtbb12 (.ci/run does)")
 
 
 @pytest.fixture(scope="session")

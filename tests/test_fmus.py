@@ -11,7 +11,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from flexrobot.cosim.paper import closed_loop
-from conftest import WORKER
+from conftest import WORKER, require_libtbb
 from flexrobot.contract import BUILTINS, declaration
 from flexrobot.fmus.adapter import FAILED_VARIABLE
 
@@ -123,6 +123,7 @@ def test_fmus_load_and_step_in_libcosim(run_worker):
 
 
 def test_fmus_load_and_step_in_ecos(run_worker):
+    require_libtbb()
     out = run_worker("ecos")
     for mid in MIDS:
         assert out[mid]["time"] == pytest.approx(0.1)

@@ -9,7 +9,6 @@ bench/stress_lifecycles.py's, with fewer processes.
 """
 
 import csv
-import ctypes
 import importlib.util
 import os
 import re
@@ -24,6 +23,7 @@ import pytest
 from fmpy import read_model_description
 
 from flexrobot.cosim import native
+from conftest import require_libtbb
 from flexrobot import cli
 from flexrobot.contract import BUILTINS as FMU_UNITS, unit_class
 
@@ -199,12 +199,8 @@ def _ecos():
         import ecospy
     except ImportError:
         pytest.skip("ecospy is not installed")
-    binary = Path(ecospy.__file__).parent / "binaries" / "ecos"
-    try:
-        ctypes.CDLL("libtbb.so.12")
-    except OSError:
-        pytest.skip("libtbb.so.12 not found, which ecos' native host needs (Debian: libtbb12)")
-    return binary
+    require_libtbb()
+    return Path(ecospy.__file__).parent / "binaries" / "ecos"
 
 
 def test_ecos_native_host_runs_the_ssp(fmu_dir, tmp_path):

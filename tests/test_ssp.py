@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
+from conftest import have_libtbb, require_libtbb
 from flexrobot import cli
 from flexrobot.cosim import Master
 from flexrobot.cosim import make_components, run_scenario
@@ -63,7 +64,7 @@ def tools(paper_ssp, tmp_path_factory):
     procs = {tool: subprocess.Popen([sys.executable, str(WORKER), tool, str(ssp), str(dest / f"{tool}.json"),
                                      repr(H), str(round(STOP / H)), *RECORD],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for tool in ("libcosim", "ecos")}
+             for tool in ("libcosim", "ecos") if tool != "ecos" or have_libtbb()}
     out = {}
     for tool, proc in procs.items():
         stdout, stderr = proc.communicate(timeout=300)
@@ -267,7 +268,14 @@ def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(paper_
         scale = np.abs(ours[:, torques]).max(axis=0)  # tau_m chatters at thousands of N.m
         np.testing.assert_array_less(np.abs(rows[:, torques] - ours[1:, torques]).max(axis=0), 1e-9 * scale)
         assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
-    # ecos calls doStep(t, h) with h = 0.001 exactly, as we do: identical, from t0 on
+    assert "libcosim" in tools
+
+
+def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, tmp_path):
+    """ecos calls doStep(t, h) with h = 0.001 exactly, as we do: identical, from t0 on."""
+    require_libtbb()
+    ssp, _ = paper_ssp
+    ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "simultaneous"})
     np.testing.assert_array_equal(tools["ecos"]["rows"], ours[1:])
     assert tools["ecos"]["initial"] == ours[0].tolist()
 
