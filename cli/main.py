@@ -68,7 +68,8 @@ def _export(args) -> int:
 
     if args.ssp.suffix.lower() != ".ssp":
         raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
-    export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir)
+    export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir,
+               as_written=args.as_written)
     print(f"wrote {args.ssp}")
     return 0
 
@@ -174,6 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the SSP package to write")
     p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
     overrides(p, "override a parameter or key before exporting, e.g. experiment.stop_time=5")
+    p.add_argument("--as-written", action="store_true",
+                   help="export the scenario unchanged, not prepared for the Jacobi masters of libcosim and ecos")
     return parser
 
 

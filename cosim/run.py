@@ -128,6 +128,8 @@ def _coupling(master, scenario: Scenario, result) -> dict:
     report = coupling_report(master.components, scenario.connections, scenario.algorithm, scenario.order)
     if result.iterations is not None:
         report["iterations"] = result.iterations
+    if scenario.host_delays:
+        report["input_delay"] = scenario.host_delays
     return report
 
 

@@ -110,15 +110,17 @@ def test_package_holds_the_fmus_components_parameters_connections_and_experiment
             assert z.read(f"resources/{mid}.fmu") == (fmu_dir / f"{mid}.fmu").read_bytes()
     assert names == {SSD_NAME, "resources/FlexibleSpaceRobot.fmu", "resources/SlowRLC.fmu", "resources/FastLQR.fmu"}
     root = etree.fromstring(_ssd(ssp))
-    scenario = load_scenario(PAPER, {"experiment.stop_time": STOP})
+    scenario = load_scenario(PAPER, {"experiment.stop_time": STOP, "experiment.algorithm": "jacobi"})  # as exported
     comps = {c.get("name"): c for c in root.iterfind(".//ssd:Component", NS)}
     assert {n: c.get("source") for n, c in comps.items()} == {
         "plant": "resources/FlexibleSpaceRobot.fmu", "slow": "resources/SlowRLC.fmu", "fast": "resources/FastLQR.fmu"}
     for name, spec in scenario.components.items():
         bound = {p.get("name"): p[0].get("value") for p in comps[name].iterfind(".//ssv:Parameter", NS)}
-        assert bound == {k: repr(float(v)) for k, v in spec.parameters.items()}
+        assert bound == {k: str(v) if type(v) is int else repr(float(v)) for k, v in spec.parameters.items()}
         if spec.parameters:
             assert comps[name].find(".//ssv:ParameterSet", NS).get("name") == "default"
+    assert scenario.components["slow"].parameters["input_delay"] == 2  # told the Jacobi host's delay
+    assert scenario.components["fast"].parameters["input_delay"] == 1
     conns = [(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
              for c in root.iterfind(".//ssd:Connection", NS)]
     assert conns == [(c.src, c.output, c.dst, c.input) for c in scenario.connections]
@@ -132,7 +134,8 @@ def test_package_holds_the_fmus_components_parameters_connections_and_experiment
 def test_what_does_not_carry_over_is_warned_about(paper_ssp, fmu_dir, tmp_path):
     _, found = paper_ssp
     text = "\n".join(found)
-    assert "gauss-seidel" in text and "Jacobi" in text
+    assert "exported for the Jacobi masters of libcosim and ecos" in text
+    assert "the controllers predict across its delay: slow.input_delay = 2, fast.input_delay = 1" in text
     assert "initialization" not in text  # our FMUs initialize the same in the tools
     assert "9 checks" in text
     assert "event" not in text  # the paper scenario has none
@@ -161,11 +164,14 @@ def _same_scenario(a, b):
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_export_then_import_gives_the_same_scenario(path, fmu_dir, tmp_path):
     out = tmp_path / f"{path.stem}.ssp"
-    export_ssp(path, out, fmu_dir=fmu_dir, emit_warnings=False)
+    export_ssp(path, out, fmu_dir=fmu_dir, emit_warnings=False, as_written=True)
     _same_scenario(load_scenario(path), load_scenario(out))
     again = tmp_path / "again.ssp"  # and an export of the import: the same SSD
-    export_ssp(out, again, fmu_dir=fmu_dir, emit_warnings=False)
+    export_ssp(out, again, fmu_dir=fmu_dir, emit_warnings=False, as_written=True)
     assert _ssd(again) == _ssd(out)
+    for_jacobi = tmp_path / "jacobi.ssp"  # by default: the scenario under a Jacobi master
+    export_ssp(path, for_jacobi, fmu_dir=fmu_dir, emit_warnings=False)
+    _same_scenario(load_scenario(path, {"experiment.algorithm": "jacobi"}), load_scenario(for_jacobi))
 
 
 def test_round_trip_keeps_overrides_and_file_components(fmu_dir, tmp_path):
@@ -191,7 +197,8 @@ def test_round_trip_keeps_overrides_and_file_components(fmu_dir, tmp_path):
     assert not plant.builtin and Path(plant.fmu).read_bytes() == foreign.read_bytes()
     assert ".flexrobot-cache" in plant.fmu and Path(plant.fmu).parent.parent.parent == tmp_path / ".flexrobot-cache"
     assert plant.parameters == {"integrator": "rk4", "q_0_start": 1.0}
-    assert back.components["slow"].parameters == {"enable_rc": False, "N": 3, "Qs_ddelta": 12.5}
+    # slow feeds the plant directly: under Jacobi its torque acts one step late
+    assert back.components["slow"].parameters == {"enable_rc": False, "N": 3, "Qs_ddelta": 12.5, "input_delay": 1}
     assert type(back.components["slow"].parameters["N"]) is int  # typed as the FMU declares it
     assert back.connections == a.connections
     assert (back.stop_time, back.step_size, back.algorithm) == (0.5, 0.002, "jacobi")
@@ -210,7 +217,7 @@ def test_an_ssp_from_elsewhere_runs_as_libcosim_and_ecos_run_it(paper_ssp, tmp_p
     assert data["experiment"] == {"start_time": 0.0, "stop_time": STOP, "step_size": H,
                                   "algorithm": "jacobi", "initialization": "simultaneous"}
     assert data["name"] == "paper-ilrci" and "checks" not in data
-    assert load_scenario(bare).components["slow"].parameters == {"Qs_ddelta": 300.0}
+    assert load_scenario(bare).components["slow"].parameters == {"Qs_ddelta": 300.0, "input_delay": 2}
 
 
 def test_unsupported_or_broken_packages_are_scenario_errors(paper_ssp, tmp_path):

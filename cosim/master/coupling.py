@@ -115,6 +115,35 @@ def initialization_order(components: dict, connections: list[Connection], order=
     return [n for n in gs if not components[n].is_sampler] + [n for n in gs if components[n].is_sampler]
 
 
+def host_delays(components: dict, connections: list[Connection], algorithm: str, order=None) -> dict:
+    """sampler -> the steps its outputs take to reach a state component (the plant): the largest
+    sum of connection delays along a path of samplers ending at one. What a controller computes
+    from its inputs at t_k acts on the plant over [t_k + d h, t_k+1 + d h): under Gauss-Seidel in
+    the default order 0; under Jacobi 1 for a controller feeding the plant, 2 for one feeding it
+    through another."""
+    rows = coupling_report(components, connections, algorithm, order)["connections"]
+    delay = {str(c): r["delay_steps"] for c, r in zip(connections, rows)}
+    out: dict = {}
+
+    def reach(name, seen=()):
+        best = None
+        for c in connections:
+            if c.src != name or c.dst in seen or c.dst == name:
+                continue
+            step = max(delay[str(c)], 0)
+            rest = 0 if not components[c.dst].is_sampler else reach(c.dst, (*seen, name))
+            if rest is not None:
+                best = max(best or 0, step + rest)
+        return best
+
+    for name, comp in components.items():
+        if comp.is_sampler:
+            d = reach(name)
+            if d is not None:
+                out[name] = d
+    return out
+
+
 def coupling_report(components: dict, connections: list[Connection], algorithm: str, order=None) -> dict:
     """The order, and each connection's delay in steps (the module docstring defines it)."""
     plan = plan_order(components, connections, order)

@@ -48,6 +48,7 @@ class Scenario:
     animation: bool = False  #: write animation.gif with the results
     data: dict = field(repr=False, default_factory=dict)  #: the (overridden) TOML content
     variables: dict = field(repr=False, default_factory=dict)  #: instance -> name -> VarInfo
+    host_delays: dict = field(default_factory=dict)  #: instance -> input_delay the master gave it
 
     @property
     def n_steps(self) -> int:

@@ -104,14 +104,21 @@ def _variables(spec):
     return variable_infos(load_description(Path(spec.fmu)))
 
 
-def ssp_warnings(scenario) -> list[str]:
-    """What of the scenario SSP 1.0 cannot carry to other tools, one sentence each."""
+def ssp_warnings(written, scenario) -> list[str]:
+    """What of the scenario (``written``, as exported: ``scenario``) SSP 1.0 cannot carry to other
+    tools, or what the export changed for them, one sentence each."""
     out = []
     if scenario.algorithm == "gauss-seidel":
         out.append("experiment.algorithm = 'gauss-seidel' is not part of SSP 1.0: libcosim and ecos run "
                    "the SSP with their fixed-step Jacobi master (every component on the outputs of the "
                    "previous step, so controller -> plant values arrive one step later than under "
                    "Gauss-Seidel); their results match flexrobot's algorithm = 'jacobi', not this run")
+    elif written.algorithm == "gauss-seidel":
+        told = ", ".join(f"{n}.input_delay = {d}" for n, d in scenario.host_delays.items() if d)
+        out.append("exported for the Jacobi masters of libcosim and ecos (every component on the outputs "
+                   "of the previous step), not as the scenario's Gauss-Seidel: algorithm = 'jacobi'"
+                   + (f", and the controllers predict across its delay: {told}" if told else "")
+                   + " (--as-written exports the scenario unchanged)")
     foreign = [n for n, c in scenario.components.items() if not c.builtin]
     if scenario.initialization == "sequential" and foreign:
         out.append("experiment.initialization = 'sequential' (flexrobot's default) is not part of SSP "
@@ -214,17 +221,23 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
 
 
 def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
-               emit_warnings: bool = True) -> list[str]:
+               emit_warnings: bool = True, as_written: bool = False) -> list[str]:
     """Write the scenario (a path or dict, with overrides) as an SSP 1.0 package at out_path and
     return the warnings (what other tools will not see); they are also issued as
     :class:`SSPWarning` unless ``emit_warnings`` is false.
 
+    The SSP is made for the hosts that run SSPs, whose fixed-step masters are Jacobi (libcosim,
+    ecos): it says ``algorithm = "jacobi"``, and every controller with an ``input_delay``
+    parameter the scenario leaves unset gets the delay of that master (the slow controller 2 steps,
+    the fast one 1), so that it predicts across it. ``as_written`` exports the scenario unchanged.
     Built-in FMUs come from ``fmu_dir`` (default build/fmus), built first where missing or stale.
     Raises ScenarioError for an invalid scenario.
     """
     from .load import load_scenario
 
-    scenario = load_scenario(source, overrides)
+    jacobi = {} if as_written else {"experiment.algorithm": "jacobi"}
+    scenario = load_scenario(source, {**(overrides or {}), **jacobi})
+    written = scenario if as_written else load_scenario(source, overrides)
     built = {}
     if any(s.builtin for s in scenario.components.values()):
         from ..build import DEFAULT_OUT, ensure_fmus
@@ -244,7 +257,7 @@ def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
-    found = ssp_warnings(scenario)
+    found = ssp_warnings(written, scenario)
     if emit_warnings:
         for w in found:
             warnings.warn(w, SSPWarning, stacklevel=2)
