@@ -6,7 +6,8 @@ TOOL is ``libcosim`` (libcosimpy, CosimExecution.from_ssp_file) or ``ecos`` (eco
 EcosSimulation(ssp_path=...)). The process imports no flexrobot code: the FMUs run the copy they
 bundle, as in any other host. It steps one communication step at a time and writes the given
 variables after every step, plus (ecos) after initialization, as JSON:
-``{"times": [...], "rows": [[...], ...], "initial": [...] or null}``.
+``{"times": [...], "rows": [[...], ...], "initial": [...] or null}``. A negative N_STEPS steps
+-N_STEPS steps in one call and writes the variables at the end only (``libcosim`` only).
 """
 
 import json
@@ -29,6 +30,12 @@ def run_libcosim(ssp, h, n, names):
                    for v in ex.slave_variables(idx)}
         refs[name] = (idx, by_name[var])
     times, rows = [], []
+    if n < 0:  # all steps in one call: the end only
+        if not ex.step(-n):
+            raise RuntimeError("libcosim: a step failed")
+        n = 0
+        times.append(ex.status().current_time * 1e-9)
+        rows.append([obs.last_real_values(idx, [ref])[0] for idx, ref in refs.values()])
     for k in range(1, n + 1):
         if not ex.step(1):
             raise RuntimeError(f"libcosim: step {k} failed")

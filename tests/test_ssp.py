@@ -336,3 +336,27 @@ def test_simultaneous_initialization_in_the_master_on_both_engines(fmu_dir, tmp_
         np.testing.assert_array_equal(t0[init, "direct"], t0[init, "fmpy"])
     with pytest.raises(ScenarioError, match="initialization"):
         load_scenario(PAPER, {"experiment.initialization": "iterative"})
+
+
+@pytest.mark.parametrize("name", ["paper-ilrci", "ours"])
+def test_the_exported_closed_loop_runs_20_s_in_libcosim_and_under_jacobi_near_gauss_seidel(name, fmu_dir, tmp_path):
+    """libcosim's Jacobi master delays every controller output by a step: the exported SSP tells
+    the controllers so (input_delay), and the loop ends as close to the target as under
+    Gauss-Seidel (at most 2x the final error, or 1e-3 rad)."""
+    gs = run_scenario(name, engine="direct", plots=False, checks=False)
+    jacobi = run_scenario(name, {"experiment.algorithm": "jacobi"}, engine="direct", plots=False)
+    ssp = tmp_path / f"{name}.ssp"
+    export_ssp(name, ssp, fmu_dir=fmu_dir, emit_warnings=False)
+    steps = gs["steps"]
+    proc = subprocess.run([sys.executable, str(WORKER), "libcosim", str(ssp), str(tmp_path / "lc.json"), repr(H),
+                           str(-steps), "plant.q_0", "plant.q_1", "plant.q_2"], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads((tmp_path / "lc.json").read_text())
+    assert out["times"] == [pytest.approx(gs["t_end"], abs=1e-9)]
+    final = np.array(out["rows"][-1])
+    libcosim_error = np.abs(np.array([1.0, 0.8, 1.2]) - final)
+    bound = np.maximum(2 * np.array(gs["metrics"]["final_error"]), 1e-3)
+    assert gs["completed"] and jacobi["completed"] and jacobi["passed"], jacobi["stop_reason"]
+    assert jacobi["coupling"]["input_delay"] == {"slow": 2, "fast": 1}
+    np.testing.assert_array_less(jacobi["metrics"]["final_error"], bound)
+    np.testing.assert_array_less(libcosim_error, bound)
