@@ -129,6 +129,8 @@ class Unit:
     INPUTS: tuple[str, ...] = ()  #: the inputs in declaration order: the layout of ``u``
     OUTPUTS: tuple[str, ...] = ()  #: the outputs in declaration order: the layout of ``y``
     DECLARED: dict = {}  #: name -> Variable
+    #: outputs y[LAZY_FROM:] are computed only when read (by refresh_outputs), not at every step
+    LAZY_FROM: int | None = None
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -153,7 +155,16 @@ class Unit:
         slot = self._SLOT.get(name)
         if slot is None:
             return self.values[name]
+        if slot[0] == "y" and self.LAZY_FROM is not None and slot[1] >= self.LAZY_FROM:
+            self.refresh_outputs()
         return float(getattr(self, slot[0])[slot[1]])
+
+    def refresh_outputs(self) -> None:
+        """Bring the lazy outputs y[LAZY_FROM:] up to date (a unit with LAZY_FROM overrides it)."""
+
+    def needs_refresh(self, index) -> bool:
+        """Whether reading the outputs y[index] needs refresh_outputs() first."""
+        return self.LAZY_FROM is not None and any(i >= self.LAZY_FROM for i in index)
 
     def __setitem__(self, name, value):
         var = self.DECLARED.get(name)

@@ -43,6 +43,7 @@ from numba import njit
 
 from ..plant.decomposition import _base_manifold, fast_model
 from ..plant.model import N_Q, P_KB, rest_state
+from ..contract import StepError
 from .params import FastParams
 from .sampled import Predictor, dlqr, plant_linear_model, zoh
 from .slow import lqr
@@ -91,36 +92,45 @@ class FastController:
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
         self.history = np.zeros((d, 3))
 
+    def output_into(self, x, tau_0: float, tau_ns, y) -> None:
+        """y = [tau_m (2), tau_nf (2)] from the plant state x (20,) and the slow torques;
+        StepError when an input is not finite."""
+        P = self.params.nominal
+        if not _fast_output(x, float(tau_0), tau_ns, y, P.packed, P.gram, self.K_f, self._scale,
+                            self.K_c, P.K_m, self.params.enable_fast):
+            raise StepError("an input of the fast controller is not finite")
+
     def output(self, x, tau_0: float, tau_ns):
         """tau_m (2,) and tau_nf (2,) from the plant state x (20,) and the slow torques."""
-        P = self.params.nominal
-        return _fast_output(x, float(tau_0), tau_ns, P.packed, P.gram, self.K_f, self._scale,
-                            self.K_c, P.K_m, self.params.enable_fast)
+        y = np.empty(4)
+        self.output_into(np.asarray(x, float), tau_0, np.asarray(tau_ns, float), y)
+        return y[0:2], y[2:4]
 
-    def start(self, x, tau_0: float, tau_ns):
+    def start(self, x, tau_0: float, tau_ns, y) -> None:
         """The outputs at t_0 (no prediction: nothing was applied before); they fill the history
         (a host with a delay applies them over the first d steps)."""
-        tau_m, tau_nf = self.output(x, tau_0, tau_ns)
+        self.output_into(x, tau_0, tau_ns, y)
         self.history[:, 0] = tau_0
-        self.history[:, 1:] = tau_m
-        return tau_m, tau_nf
+        self.history[:, 1:] = y[0:2]
 
-    def sample(self, x, tau_0: float, tau_ns, h: float):
+    def sample(self, x, tau_0: float, tau_ns, h: float, y) -> None:
         """The outputs at t_k for a step h: with input_delay d > 0, on the state predicted for
         t_k + d h (the base torque read now taken as held over the d steps)."""
         if self.predictor is None:
-            return self.output(x, tau_0, tau_ns)
+            return self.output_into(x, tau_0, tau_ns, y)
         hist = self.history
         hist[:, 0] = tau_0
-        tau_m, tau_nf = self.output(self.predictor(x, hist, h), tau_0, tau_ns)
+        self.output_into(self.predictor(x, hist, h), tau_0, tau_ns, y)
         hist[:-1] = hist[1:]
-        hist[-1, 1:] = tau_m
-        return tau_m, tau_nf
+        hist[-1, 1:] = y[0:2]
 
 
 @njit(cache=True)
-def _fast_output(x, tau_0, tau_ns, p, G, K_f, scale, K_c, K_m, enable_fast):
-    """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample: (tau_m, tau_nf)."""
+def _fast_output(x, tau_0, tau_ns, y, p, G, K_f, scale, K_c, K_m, enable_fast):
+    """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample into y = [tau_m (2), tau_nf (2)];
+    False (y unchanged) when an input is not finite."""
+    if not (np.isfinite(tau_0) and np.all(np.isfinite(tau_ns)) and np.all(np.isfinite(x))):
+        return False
     sigma = x[8:10] - x[2:4]
     tau_nf = np.zeros(2)
     if enable_fast:
@@ -135,5 +145,6 @@ def _fast_output(x, tau_0, tau_ns, p, G, K_f, scale, K_c, K_m, enable_fast):
         dev[4:6] = x[18:20] - x[12:14]
         tau_nf = -(K_f @ (dev * scale))
     tau_n = tau_ns + tau_nf
-    tau_m = (1.0 + K_c) * tau_n - K_c * (K_m * sigma)
-    return tau_m, tau_nf
+    y[0:2] = (1.0 + K_c) * tau_n - K_c * (K_m * sigma)
+    y[2:4] = tau_nf
+    return True

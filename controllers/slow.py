@@ -43,6 +43,7 @@ from numba import njit
 
 from ..plant.decomposition import slow_model
 from ..plant.model import rest_state
+from ..contract import StepError
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
 from .sampled import Predictor, dlqr, zoh
 
@@ -127,9 +128,37 @@ def slow_linear_model(params: SlowParams):
 
 
 @njit(cache=True)
-def _ilrci(qd, dqd, q, dq, delta, ddelta, w, eh, K_s, C, K_0, K_1, K_2, gamma, phi, enable_rc,
-           anti_windup):
-    """Eqs. 45-48, 69-70 and 79 at one sample: (tau_oj, q_h, F, sat(RC), [s_in, F])."""
+def _trajectory(t, offset, cos, sin, kw):
+    """(q_d, dq_d) at t: offset + sum_k [a_k cos(k w t) + b_k sin(k w t)] (Trajectory)."""
+    qd = offset.copy()
+    dqd = np.zeros(3)
+    if kw.size:
+        c, s = np.cos(kw * t), np.sin(kw * t)
+        qd = offset + np.sum(cos * c.reshape(-1, 1) + sin * s.reshape(-1, 1), axis=0)
+        dqd = np.sum(kw.reshape(-1, 1) * (sin * c.reshape(-1, 1) - cos * s.reshape(-1, 1)), axis=0)
+    return qd, dqd
+
+
+@njit(cache=True)
+def _first_nonfinite(u) -> int:
+    for i in range(u.size):
+        if not np.isfinite(u[i]):
+            return i
+    return -1
+
+
+@njit(cache=True)
+def _slow_sample(t, t_law, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
+                 anti_windup):
+    """Eqs. 45-48, 69-70 and 79 at one sample, in place: from the slow state m = [q (3), dq (3),
+    delta (4), ddelta (4)] the law at t_law into y = [tau_oj, q_d (at t), q_h, F, sat(RC)] (15,)
+    and last = [s_r, F] (6,), what the linear states integrate over the step; gains = [K_0, K_1,
+    K_2, gamma] (4, 3). Returns the index of the first non-finite entry of m, or -1."""
+    bad = _first_nonfinite(m)
+    if bad >= 0:
+        return bad
+    q, dq, delta, ddelta = m[0:3], m[3:6], m[6:10], m[10:14]
+    qd, dqd = _trajectory(t_law, offset, cos, sin, kw)
     qs = np.concatenate((delta, qd - q, ddelta, dqd - dq))
     F = -(K_s @ qs)
     qh = qd - w[eh:eh + 3]
@@ -138,14 +167,24 @@ def _ilrci(qd, dqd, q, dq, delta, ddelta, w, eh, K_s, C, K_0, K_1, K_2, gamma, p
     s = (dqh - dq) + np.tanh(e_r)
     sgn = np.minimum(np.maximum(s / phi, -1.0), 1.0) if phi > 0 else np.sign(s)
     rc = C @ w if enable_rc else np.zeros(3)
+    gamma = gains[3]
     u_rc = np.minimum(np.maximum(rc, -gamma), gamma)
-    tau = K_0 * np.tanh(s) + K_1 * np.tanh(e_r) + K_2 * sgn + u_rc
-    s_in = s.copy() if enable_rc else np.zeros(3)
+    y[0:3] = gains[0] * np.tanh(s) + gains[1] * np.tanh(e_r) + gains[2] * sgn + u_rc
+    y[3:6] = qd if t_law == t else _trajectory(t, offset, cos, sin, kw)[0]
+    y[6:9], y[9:12], y[12:15] = qh, F, u_rc
+    last[0:3] = s if enable_rc else np.zeros(3)
+    last[3:6] = F
     if anti_windup:
         for i in range(3):
-            if abs(rc[i]) > gamma[i] and s_in[i] * rc[i] > 0:
-                s_in[i] = 0.0
-    return tau, qh, F, u_rc, np.concatenate((s_in, F))
+            if abs(rc[i]) > gamma[i] and last[i] * rc[i] > 0:
+                last[i] = 0.0
+    return -1
+
+
+@njit(cache=True)
+def _slow_advance(w, Ad, Bd, last):
+    """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH)."""
+    w[:] = np.dot(Ad, w) + np.dot(Bd, last)
 
 
 class SlowController:
@@ -155,13 +194,17 @@ class SlowController:
     def __init__(self, params: SlowParams | None = None):
         p = SlowParams() if params is None else params
         self.params = p
-        self.K_0, self.K_1, self.K_2 = (np.array(v) for v in (p.K_0, p.K_1, p.K_2))
-        self.gamma = gamma_eq42(p) if p.gamma is None else np.array(p.gamma)
+        gamma = gamma_eq42(p) if p.gamma is None else np.array(p.gamma)
+        self.gains = np.array([p.K_0, p.K_1, p.K_2, gamma], dtype=float)  # (4, 3) for the kernel
+        self.K_0, self.K_1, self.K_2, self.gamma = self.gains
         self.K_s = virtual_force_gain(p) if p.enable_virtual_force else np.zeros((3, 14))
+        tr = p.trajectory
+        self._traj = (tr.offset, tr.cos, tr.sin, tr._k.ravel()) if not tr.is_constant else (
+            tr.offset, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
         self._build_linear_states()
         self.w = np.zeros(self._n)  # [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)]
         self._h = None
-        self._last = None
+        self._last = np.zeros(6)
         d = p.input_delay
         self.predictor = Predictor(*slow_linear_model(p), d) if d else None
         #: (d, 3) the torques tau_oj of the last d samples, oldest first (what acts over the next d steps)
@@ -197,38 +240,45 @@ class SlowController:
 
     def _discretize(self, h):
         if self._h != h:
-            self._Ad, self._Bd = zoh(self._A, self._B, h)
+            self._Ad, self._Bd = (np.ascontiguousarray(M) for M in zoh(self._A, self._B, h))
             self._h = h
+
+    def sample_into(self, t, m, y, t_law=None) -> int:
+        """The sample at t from the slow state m = [q, dq, delta, ddelta] (14,) into y (15,), the
+        law evaluated at t_law (default t); -1, or the index of a non-finite entry of m."""
+        p = self.params
+        return _slow_sample(t, t if t_law is None else t_law, m, y, self.w, self._last, *self._traj,
+                            self.K_s, self._C, self.gains, self._eh, p.boundary_layer, p.enable_rc,
+                            p.anti_windup)
 
     def output(self, t, q, dq, delta, ddelta):
         """tau_oj (3,) at t_k and the inspection signals (dict) from the measured slow state."""
-        p = self.params
-        qd, dqd, _ = p.trajectory(t)
-        tau, qh, F, u_rc, self._last = _ilrci(
-            qd, dqd, q, dq, delta, ddelta, self.w, self._eh, self.K_s, self._C, self.K_0,
-            self.K_1, self.K_2, self.gamma, p.boundary_layer, p.enable_rc, p.anti_windup)
-        return tau, {"qd": qd, "qh": qh, "F": F, "u_rc": u_rc}
+        y = np.empty(15)
+        bad = self.sample_into(t, np.concatenate((q, dq, delta, ddelta)), y)
+        if bad >= 0:
+            raise StepError(f"slow state entry {bad} is not finite")
+        return y[0:3], {"qd": y[3:6], "qh": y[6:9], "F": y[9:12], "u_rc": y[12:15]}
 
-    def start(self, t, q, dq, delta, ddelta):
-        """output() at t_0; it fills the history (a host with a delay applies it first)."""
-        tau, info = self.output(t, q, dq, delta, ddelta)
-        self.history[:] = tau
-        return tau, info
+    def start(self, t, m, y) -> int:
+        """sample_into() at t_0; it fills the history (a host with a delay applies it first)."""
+        bad = self.sample_into(t, m, y)
+        self.history[:] = y[0:3]
+        return bad
 
-    def sample(self, t, h, q, dq, delta, ddelta):
-        """output() for the sample at t_k with step h: with input_delay d > 0, at t_k + d h on the
-        slow state predicted that far (see the module docstring)."""
+    def sample(self, t, h, m, y) -> int:
+        """sample_into() for the sample at t_k with step h: with input_delay d > 0, the law at
+        t_k + d h on the slow state predicted that far (see the module docstring)."""
         if self.predictor is None:
-            return self.output(t, q, dq, delta, ddelta)
+            return self.sample_into(t, m, y)
         d = self.params.input_delay
+        q, dq, delta, ddelta = m[0:3], m[3:6], m[6:10], m[10:14]
         xs = self.predictor(np.concatenate((q, delta, dq, ddelta)), self.history, h)
-        tau, info = self.output(t + d * h, xs[0:3], xs[7:10], xs[3:7], xs[10:14])
-        info["qd"] = self.params.trajectory(t)[0]  # the output q_d stays the one at t_k
+        bad = self.sample_into(t, np.concatenate((xs[0:3], xs[7:10], xs[3:7], xs[10:14])), y, t + d * h)
         self.history[:-1] = self.history[1:]
-        self.history[-1] = tau
-        return tau, info
+        self.history[-1] = y[0:3]
+        return bad
 
     def advance(self, h):
         """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""
         self._discretize(h)
-        self.w = self._Ad @ self.w + self._Bd @ self._last
+        _slow_advance(self.w, self._Ad, self._Bd, self._last)

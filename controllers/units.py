@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..contract import Unit
+from ..contract import StepError, Unit
 from .declaration import FAST_VARIABLES, SLOW_VARIABLES, fast_params, slow_params
 from .fast import FastController
 from .slow import SlowController
@@ -54,12 +54,10 @@ class SlowUnit(_DelayHistory, Unit):
 
     def _compute(self, t, h=None):
         """The outputs at t: the first sample (h None), or a step of h (delay prediction)."""
-        self.check_inputs()
-        u, y, ctl = self.u, self.y, self.controller
-        args = (u[0:3], u[3:6], u[6:10], u[10:14])
-        tau, info = ctl.start(t, *args) if h is None else ctl.sample(t, h, *args)
-        y[0:3] = tau
-        y[3:6], y[6:9], y[9:12], y[12:15] = info["qd"], info["qh"], info["F"], info["u_rc"]
+        ctl = self.controller
+        bad = ctl.start(t, self.u, self.y) if h is None else ctl.sample(t, h, self.u, self.y)
+        if bad >= 0:
+            self.check_inputs()  # names the input (a prediction from finite inputs stays finite)
 
     def compute_initial_outputs(self) -> None:
         self._compute(self.time)
@@ -87,11 +85,15 @@ class FastUnit(_DelayHistory, Unit):
 
     def _compute(self, h=None):
         """The outputs now: the first sample (h None), or a step of h (delay prediction)."""
-        self.check_inputs()
         u, y, ctl = self.u, self.y, self.controller
-        args = (u[3:], u[0], u[1:3])
-        tau_m, tau_nf = ctl.start(*args) if h is None else ctl.sample(*args, h)
-        y[0:2], y[2:4] = tau_m, tau_nf
+        try:
+            if h is None:
+                ctl.start(u[3:], u[0], u[1:3], y)
+            else:
+                ctl.sample(u[3:], u[0], u[1:3], h, y)
+        except StepError:
+            self.check_inputs()  # names the input
+            raise
 
     def compute_initial_outputs(self) -> None:
         self._compute()

@@ -141,7 +141,9 @@ class UnitSlave(Fmi2Slave):
         kinds = {s[0] if s else None for s in slots}
         if len(kinds) != 1 or None in kinds:
             return None
-        return getattr(self.unit, kinds.pop()), np.array([s[1] for s in slots], dtype=np.intp)
+        kind = kinds.pop()
+        index = np.array([s[1] for s in slots], dtype=np.intp)
+        return getattr(self.unit, kind), index, kind == "y" and self.unit.needs_refresh(index)
 
     def _plan(self, vrs):
         key = tuple(vrs)
@@ -157,14 +159,16 @@ class UnitSlave(Fmi2Slave):
             self.unit.outputs_in_initialization()
         plan = self._plan(vrs)
         if plan is not None:
-            array, index = plan
+            array, index, refresh = plan
+            if refresh:
+                self.unit.refresh_outputs()
             return array[index].tolist()
         return [float(self._get_any(vr)) for vr in vrs]
 
     def set_real(self, vrs, values):
         plan = self._plan(vrs)
         if plan is not None:
-            array, index = plan
+            array, index, _ = plan
             array[index] = values
             self.unit.stale = True
         else:

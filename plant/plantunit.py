@@ -15,10 +15,13 @@ from .model import N_X, _outputs
 
 
 class PlantUnit(Unit):
-    """The 10-DOF plant; inputs held over each communication step, integrated by Integrator."""
+    """The 10-DOF plant; inputs held over each communication step, integrated by Integrator.
+    The derived outputs (sigma, end effector, total energy) are computed when read."""
 
     VARIABLES = PLANT_VARIABLES
     STATE = ("x", "integrator")
+    LAZY_FROM = N_X
+    _derived = True  #: y[N_X:] is current (before setup: the declared starts)
 
     def setup(self) -> None:
         v = self.values
@@ -32,15 +35,23 @@ class PlantUnit(Unit):
         pass
 
     def _publish(self) -> None:
-        y = self.y
-        y[:N_X] = self.x
-        _outputs(self.x, self.params.packed, self.params.gram, y[N_X:])
+        self.y[:N_X] = self.x
+        self._derived = False
+
+    def refresh_outputs(self) -> None:
+        if not self._derived:
+            _outputs(self.x, self.params.packed, self.params.gram, self.y[N_X:])
+            self._derived = True
+
+    def set_state(self, state) -> None:
+        super().set_state(state)
+        self._derived = False
 
     def step(self, t: float, h: float) -> None:
-        self.check_inputs()
         try:
             self.x = self.integrator.advance(self.x, self.u, h)
         except IntegrationError as exc:
+            self.check_inputs()  # a non-finite input is named as such
             raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
         self._publish()
 

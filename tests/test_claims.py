@@ -333,12 +333,14 @@ def test_linearized_jacobi_loop_is_unstable_and_the_compensation_restores_gauss_
 def test_paper_scenario_under_jacobi_with_the_compensation_stays_within_the_gauss_seidel_error():
     short = {"experiment.stop_time": 6.0}
     jac = {**short, "experiment.algorithm": "jacobi"}
-    comp = {**jac, "fast.input_delay": 1, "slow.input_delay": 2}
     gs = run_scenario(SCENARIOS / "paper-ilrci.toml", short, engine="direct", plots=False)
-    plain = run_scenario(SCENARIOS / "paper-ilrci.toml", jac, engine="direct", plots=False)
-    ok = run_scenario(SCENARIOS / "paper-ilrci.toml", comp, engine="direct", plots=False)
+    # without the compensation (the controllers told no delay)
+    plain = run_scenario(SCENARIOS / "paper-ilrci.toml", {**jac, "fast.input_delay": 0, "slow.input_delay": 0},
+                         engine="direct", plots=False)
+    # the master tells them the delay of its Jacobi exchange: fast 1, slow 2
+    ok = run_scenario(SCENARIOS / "paper-ilrci.toml", jac, engine="direct", plots=False)
     assert not plain["completed"] and plain["t_end"] < 6.0   # measured: non-finite at 4.95 s
-    assert ok["completed"]
+    assert ok["completed"] and ok["coupling"]["input_delay"] == {"slow": 2, "fast": 1}
     e_gs, e_ok = np.array(gs["metrics"]["rms_error_second_half"]), np.array(ok["metrics"]["rms_error_second_half"])
     assert np.all(e_ok <= np.maximum(2 * e_gs, 1e-3))
     assert np.all(np.array(ok["metrics"]["final_error"]) <= np.maximum(2 * np.array(gs["metrics"]["final_error"]), 1e-3))

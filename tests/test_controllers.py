@@ -245,11 +245,14 @@ def test_without_the_new_parameters_the_units_compute_what_they_did():
     fast = FastController(FastParams())
     x = plant.INITIAL_STATE + RNG.normal(0, 1e-2, 20)
     assert fast.history.shape == (0, 3)
-    for a, b in zip(fast.sample(x, 1.0, np.array([2.0, -1.0]), 1e-3), fast.output(x, 1.0, np.array([2.0, -1.0]))):
-        np.testing.assert_array_equal(a, b)
+    y = np.empty(4)
+    fast.sample(x, 1.0, np.array([2.0, -1.0]), 1e-3, y)
+    np.testing.assert_array_equal(y, np.concatenate(fast.output(x, 1.0, np.array([2.0, -1.0]))))
     slow = SlowController(SlowParams())
     inp = random_slow_inputs()
-    np.testing.assert_array_equal(slow.sample(0.3, 1e-3, *inp)[0], SlowController(SlowParams()).output(0.3, *inp)[0])
+    y = np.empty(15)
+    assert slow.sample(0.3, 1e-3, np.concatenate(inp), y) == -1
+    np.testing.assert_array_equal(y[:3], SlowController(SlowParams()).output(0.3, *inp)[0])
 
 
 def test_fast_unit_with_input_delay_predicts_with_its_own_last_output():

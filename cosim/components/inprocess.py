@@ -39,6 +39,7 @@ class UnitComponent:
         unit = self.unit
         self._out = out
         self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
+        self._refresh = unit.needs_refresh(self._outputs)
         if tuple(inputs) == unit.INPUTS:
             self._inputs = None  # the master writes straight into the unit's inputs
             return unit.u
@@ -53,9 +54,12 @@ class UnitComponent:
         unit.stale = True
 
     def pull_outputs(self) -> None:
+        unit = self.unit
         if self._initializing:  # as the FMU does in initialization mode
-            self.unit.outputs_in_initialization()
-        self.unit.y.take(self._outputs, out=self._out)
+            unit.outputs_in_initialization()
+        if self._refresh:
+            unit.refresh_outputs()
+        unit.y.take(self._outputs, out=self._out)
 
     def exit_initialization(self) -> None:
         self._initializing = False
