@@ -123,6 +123,26 @@ def _start(v):
         return v.start
 
 
+_HELD: dict[Path, ctypes.PyDLL] = {}
+
+
+def _hot_functions(unzipdir: Path, md, dll):
+    """fmi2SetReal, fmi2GetReal and fmi2DoStep called with the GIL held (ctypes.PyDLL), with
+    fmpy's argument types. Through fmpy's CDLL every call releases the GIL and a pythonfmu FMU
+    takes it back at once: tens of microseconds a call, more on a busy machine; for an FMU that
+    does not run Python, holding it only keeps other Python threads waiting during the call."""
+    binary = unzipdir / "binaries" / fmpy_platform / (md.coSimulation.modelIdentifier + sharedLibraryExtension)
+    lib = _HELD.get(binary)
+    if lib is None:
+        lib = _HELD[binary] = ctypes.PyDLL(str(binary))
+    out = []
+    for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"):
+        fn, model = getattr(lib, name), getattr(dll, name)
+        fn.argtypes, fn.restype = model.argtypes, model.restype
+        out.append(fn)
+    return out
+
+
 class FMUComponent:
     """One instance of an FMU file (extracted once per process, see extracted())."""
 
@@ -217,9 +237,8 @@ class FMUComponent:
             detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
             raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
                                  + (f": {detail}" if detail else "")) from exc
-        # the raw C functions (fmpy has set their argument types), called on the hot path
-        dll = self.fmu.dll
-        self._raw_set, self._raw_get, self._raw_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        self._raw_set, self._raw_get, self._raw_step = _hot_functions(self.unzipdir, md, self.fmu.dll)
+        self._comp = self.fmu.component
         self._call("setupExperiment", self.fmu.setupExperiment, None, t0, None)
         self._start = dict(start_values)
         if start_values:
@@ -248,7 +267,9 @@ class FMUComponent:
         if not self._fast:
             return self.set(self._in_names, self._inbuf.tolist())
         self._alive("setReal")
-        self._status("setReal", self._raw_set(self.fmu.component, self._in_vrs, self._n_in, self._in_vals))
+        status = self._raw_set(self._comp, self._in_vrs, self._n_in, self._in_vals)
+        if status > 1:
+            self._status("setReal", status)
 
     def pull_outputs(self) -> None:
         if not self._out_names:
@@ -257,7 +278,9 @@ class FMUComponent:
             self._out[:] = self.get(self._out_names)
             return
         self._alive("getReal")
-        self._status("getReal", self._raw_get(self.fmu.component, self._out_vrs, self._n_out, self._out_ptr))
+        status = self._raw_get(self._comp, self._out_vrs, self._n_out, self._out_ptr)
+        if status > 1:
+            self._status("getReal", status)
 
     def exit_initialization(self) -> None:
         self._call("exitInitializationMode", self.fmu.exitInitializationMode)
@@ -265,7 +288,9 @@ class FMUComponent:
     def do_step(self, t: float, h: float) -> None:
         self._t = t
         self._alive("doStep")
-        self._status("doStep", self._raw_step(self.fmu.component, t, h, fmi2.fmi2True))
+        status = self._raw_step(self._comp, t, h, fmi2.fmi2True)
+        if status > 1:
+            self._status("doStep", status)
 
     def get_state(self):
         return self._call("getFMUstate", self.fmu.getFMUstate)

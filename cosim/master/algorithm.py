@@ -191,6 +191,9 @@ class Master:
             strings = [c for c in self._strings if c.dst == n]
             self._ports[n] = _Port(n, comp, gather, inbuf, out, outputs[n], sources, strings)
         self._sequence = [self._ports[n] for n in self.order]
+        # the step loop's view of each component, in order: no lookups per step
+        self._loop = [(p.gather, p.inbuf, p.comp.push_inputs, p.comp.do_step, p.comp.pull_outputs,
+                       p.strings) for p in self._sequence]
 
     def _push(self, port: _Port, done=None) -> None:
         """Gather a component's inputs from the bus (only those whose source is in ``done``, if
@@ -203,14 +206,12 @@ class Master:
                     if src in done:
                         port.inbuf[i] = self.bus[slot]
             port.comp.push_inputs()
-        for c in port.strings:
-            if done is None or c.src in done:
-                port.comp.set([c.input], self.components[c.src].get([c.output]))
+        self._copy_strings(port.strings, done)
 
     def _check(self, t: float, ports=None) -> None:
         """ComponentError for the first component (in order) with a non-finite output."""
         bus = self.bus
-        if math.isfinite(bus.sum()):
+        if math.isfinite(bus.dot(bus)):  # one test for all (a huge value makes it look again)
             return
         for port in ports or self._sequence:
             part = bus[port.out]
@@ -269,19 +270,33 @@ class Master:
         self._stats["largest"] = max(self._stats["largest"], used)
 
     def _step_once(self, t: float, h: float) -> None:
+        take = self.bus.take
         if self.algorithm == "jacobi":
-            for port in self._sequence:
-                self._push(port)
-            for port in self._sequence:
-                port.comp.do_step(t, h)
-            for port in self._sequence:
-                port.comp.pull_outputs()
+            for gather, inbuf, push, _, _, strings in self._loop:
+                if gather is not None:
+                    take(gather, out=inbuf)
+                    push()
+                if strings:
+                    self._copy_strings(strings)
+            for _, _, _, step, _, _ in self._loop:
+                step(t, h)
+            for _, _, _, _, pull, _ in self._loop:
+                pull()
         else:
-            for port in self._sequence:
-                self._push(port)
-                port.comp.do_step(t, h)
-                port.comp.pull_outputs()
+            for gather, inbuf, push, step, pull, strings in self._loop:
+                if gather is not None:
+                    take(gather, out=inbuf)
+                    push()
+                if strings:
+                    self._copy_strings(strings)
+                step(t, h)
+                pull()
         self._check(t + h)
+
+    def _copy_strings(self, connections, done=None) -> None:
+        for c in connections:
+            if done is None or c.src in done:
+                self.components[c.dst].set([c.input], self.components[c.src].get([c.output]))
 
     def run(self, t0: float, t_end: float, h: float, start_values: dict) -> RunResult:
         self.n_steps = n_steps = int(round((t_end - t0) / h))
