@@ -282,6 +282,19 @@ ME_ONLY = """<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0" modelNam
  <ModelExchange modelIdentifier="m"/><ModelVariables/><ModelStructure/></fmiModelDescription>"""
 
 
+def test_an_fmu_without_a_binary_for_this_platform_is_refused(toys, tmp_path):
+    windows_only = tmp_path / "Affine.fmu"
+    with zipfile.ZipFile(toys["Affine"]) as src, zipfile.ZipFile(windows_only, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                dst.writestr(item, src.read(item))
+    data = {"name": "x", "experiment": {"stop_time": 1.0, "step_size": 0.1}, "components": {"a": {"fmu": str(windows_only)}}}
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data)
+    assert info.value.problems == [f"components.a.fmu: {windows_only}: no binary for linux64 "
+                                   f"(binaries/linux64/FlexrobotToyAffine.so); it has win64"]
+
+
 @pytest.mark.parametrize("xml,reason", [
     (FMI1, "FMI 1.0 is not supported"), (FMI3, "FMI 3.0 is not supported"),
     (ME_ONLY, "a Model Exchange FMU (no Co-Simulation interface)"),

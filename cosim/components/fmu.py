@@ -13,6 +13,7 @@ import atexit
 import ctypes
 import shutil
 import tempfile
+import zipfile
 from ctypes import CDLL, byref
 from pathlib import Path
 
@@ -84,7 +85,21 @@ def load_description(path: Path):
     if md.coSimulation is None:
         raise FMUError(f"{path}: a Model Exchange FMU (no Co-Simulation interface): flexrobot's "
                        f"master runs FMI 2.0 Co-Simulation FMUs")
+    _check_binary(path, md.coSimulation.modelIdentifier)
     return md
+
+
+def _check_binary(path: Path, model_identifier: str) -> None:
+    """FMUError unless the FMU has a binary for this platform (a source-only FMU, or one built
+    for another platform, cannot run here)."""
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+    if f"binaries/{fmpy_platform}/{model_identifier}{sharedLibraryExtension}" in names:
+        return
+    built = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+    raise FMUError(f"{path}: no binary for {fmpy_platform} (binaries/{fmpy_platform}/{model_identifier}"
+                   f"{sharedLibraryExtension}); it has {', '.join(built) if built else 'none'}"
+                   + ("" if built else " (a source-only FMU)"))
 
 
 def variable_infos(md) -> dict:
