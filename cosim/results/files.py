@@ -1,0 +1,80 @@
+"""The files of a run (DESIGN.md): ``results.csv``, ``summary.json`` (strict JSON), and where a
+run writes them by default."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ...contract import ScenarioError
+
+RESULTS_ROOT = Path("results")
+_SAFE = re.compile(r"^[A-Za-z0-9_.=+-]+$")
+_MAX_SLUG = 60
+
+
+def default_results_dir(name: str, overrides: dict | None = None, engine: str = "fmpy") -> Path:
+    """``results/<name>/`` for a plain run; ``results/<name>--<overrides>/`` when overrides are
+    given (``key=value`` joined by ``,`` in the order given, or a hash of them where that is long
+    or not a safe file name), with ``--direct`` added for the direct engine. Runs that differ in
+    overrides or engine so never share a folder."""
+    parts = [name]
+    if overrides:
+        text = ",".join(f"{k}={_text(v)}" for k, v in overrides.items())
+        if len(text) > _MAX_SLUG or not _SAFE.match(text.replace(",", "")):
+            text = "set-" + hashlib.sha1(json.dumps(overrides, sort_keys=True, default=str).encode()).hexdigest()[:10]
+        parts.append(text)
+    if engine != "fmpy":
+        parts.append(engine)
+    return RESULTS_ROOT / "--".join(parts)
+
+
+def _text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def prepare_output_dir(path: Path | str, source: str) -> Path:
+    """Create the results folder and prove it writable, before a run spends any time; a
+    ScenarioError naming the folder and the reason otherwise."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".flexrobot-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ScenarioError(source, [f"results folder {out}: cannot write there ({exc.strerror or exc})"]) from exc
+    return out
+
+
+def write_csv(path: Path, times, columns: list[str], data: np.ndarray) -> None:
+    """``time`` and one column per recorded variable, full precision."""
+    table = np.column_stack([np.asarray(times), data]) if len(times) else np.zeros((0, 1 + len(columns)))
+    np.savetxt(path, table, delimiter=",", header=",".join(["time", *columns]), comments="", fmt="%.17g")
+
+
+def strict(obj):
+    """``obj`` with numpy scalars and arrays as Python values and every NaN or infinity as None,
+    so that json.dumps writes strict JSON (which JavaScript, for one, can parse)."""
+    if isinstance(obj, dict):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(strict(data), indent=2, allow_nan=False))

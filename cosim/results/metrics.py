@@ -1,0 +1,83 @@
+"""The summary metrics of a closed-loop run (DESIGN.md): tracking errors, torques against the eq.
+49 bound, deformation peaks, from the recorded signals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+AXES = ("0", "1", "2")
+#: the variables the metrics read, found by name in whichever component has them as outputs
+SIGNALS = (("q_b", "sigma_1", "sigma_2", "delta_11", "delta_12", "delta_21", "delta_22",
+            "tau_0", "tau_ns1", "tau_ns2", "tau_m1", "tau_m2")
+           + tuple(f"q_{i}" for i in AXES) + tuple(f"qd_{i}" for i in AXES))
+DEFORMATIONS = ("q_b", "sigma_1", "sigma_2", "delta_11", "delta_12", "delta_21", "delta_22")
+
+
+def metric_signals(scenario) -> dict:
+    """metric name -> "<instance>.<variable>": the first component with that output."""
+    out = {}
+    for name in SIGNALS:
+        for inst, variables in scenario.variables.items():
+            v = variables.get(name)
+            if v is not None and v.causality == "output":
+                out[name] = f"{inst}.{name}"
+                break
+    return out
+
+
+def torque_bound(scenario) -> list | None:
+    """k0 + k1 + k2 + gamma (eq. 49) of the first built-in SlowRLC."""
+    for spec in scenario.components.values():
+        if spec.builtin and spec.fmu == "SlowRLC":
+            from ...controllers import SlowController
+            from ...controllers.units import SlowUnit
+
+            ctl = SlowController(SlowUnit(**spec.parameters).slow_params())
+            p = ctl.params
+            return (np.add(np.add(p.K_0, p.K_1), p.K_2) + ctl.gamma).tolist()
+    return None
+
+
+def stat(values: np.ndarray, name: str) -> float:
+    """One statistic of a series: final, max_abs, rms, max, min or mean (nan when empty)."""
+    if values.size == 0:
+        return math.nan
+    return {"final": lambda v: v[-1], "max_abs": lambda v: np.max(np.abs(v)),
+            "rms": lambda v: np.sqrt(np.mean(v**2)), "max": np.max, "min": np.min,
+            "mean": np.mean}[name](values).item()
+
+
+def signals(columns: dict, refs: dict) -> dict:
+    """Recorded arrays by metric name, plus tracking_error_i = qd_i - q_i."""
+    out = {n: columns[ref] for n, ref in refs.items() if ref in columns}
+    for i in AXES:
+        if f"qd_{i}" in out and f"q_{i}" in out:
+            out[f"tracking_error_{i}"] = out[f"qd_{i}"] - out[f"q_{i}"]
+    return out
+
+
+def metrics(times: np.ndarray, s: dict, bound) -> dict:
+    """The summary metrics of DESIGN.md from the recorded signals (absent signals are skipped)."""
+    m = {}
+    err = [s.get(f"tracking_error_{i}") for i in AXES]
+    if all(e is not None for e in err) and len(times):
+        m["final_error"] = [abs(float(e[-1])) for e in err]
+        m["rms_error"] = [stat(e, "rms") for e in err]
+        half = times >= times[0] + 0.5 * (times[-1] - times[0])
+        m["rms_error_second_half"] = [stat(e[half], "rms") for e in err]
+    tau = [s.get(n) for n in ("tau_0", "tau_ns1", "tau_ns2")]
+    if all(t is not None for t in tau):
+        m["peak_tau_oj"] = [stat(t, "max_abs") for t in tau]
+        if bound is not None:
+            m["tau_oj_bound"] = bound
+            m["tau_oj_within_bound"] = bool(all(p <= b + 1e-9 for p, b in zip(m["peak_tau_oj"], bound)))
+    tm = [s.get(n) for n in ("tau_m1", "tau_m2")]
+    if all(t is not None for t in tm):
+        m["peak_tau_m"] = [stat(t, "max_abs") for t in tm]
+    deform = {n: s[n] for n in DEFORMATIONS if n in s}
+    if deform:
+        m["peak_deformation"] = {n: stat(v, "max_abs") for n, v in deform.items()}
+        m["rms_deformation"] = {n: stat(v, "rms") for n, v in deform.items()}
+    return m
