@@ -108,6 +108,23 @@ def _run(args) -> int:
     return 0 if summary["passed"] else 1
 
 
+def _sweep(args) -> int:
+    from ..sweeps import run_sweep
+
+    table = run_sweep(args.sweep, scheduler=args.scheduler, workers=args.workers, engine=args.engine,
+                      out_dir=args.out, resume=args.resume, fmu_dir=args.fmu_dir,
+                      progress=not args.quiet and sys.stderr.isatty(), log=print)
+    info = table.attrs
+    c = info["counts"]
+    print(f"{info['name']}: {c['rows']} of {info['runs']} runs, {c['completed']} completed, {c['failed']} failed, "
+          f"{c['passed']} passed their scenario's checks ({info['wall_time_s']:.1f} s wall)")
+    print("  outcomes: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
+    for r in info["checks"]:
+        print(f"  {r['status'].upper():7s} {r['name']}: {r['detail']}")
+    print(f"  results in {info['out']}/")
+    return 0 if info["passed"] else 1
+
+
 def _explain(scenario, args) -> int:
     from ..cosim.components import make_components
     from ..cosim.master import coupling_report
@@ -153,6 +170,18 @@ def build_parser() -> argparse.ArgumentParser:
     overrides(p)
     p.add_argument("--explain", action="store_true", help="print the evaluation order and each connection's delay, and stop")
     p.add_argument("--no-checks", action="store_true", help="do not evaluate the scenario's [[checks]]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p = command("sweep", _sweep, "run many runs of a scenario (a sweep or Monte Carlo study) on Dask")
+    p.add_argument("sweep", help="a sweep file (TOML), or the name of a shipped sweep (scenarios/sweeps/)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://HOST:PORT, or its "
+                                                          "scheduler file); default: a local cluster")
+    p.add_argument("--workers", type=int, metavar="N", help="local cluster: N worker processes (default: one per "
+                                                            "core); with --scheduler: wait for N workers")
+    p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
+                   help="fmpy: the FMUs (default); direct: the same units in-process")
+    p.add_argument("--out", type=Path, help="results folder (default results/sweeps/<name>)")
+    p.add_argument("--resume", action="store_true", help="run only the runs that runs.csv in --out lacks")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     command("scenarios", _scenarios, "list the shipped scenarios")
     p = command("export", _export, "write a scenario as an SSP 1.0 package for other tools")

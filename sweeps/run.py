@@ -1,0 +1,227 @@
+"""Running a sweep: the library function behind ``flexrobot sweep``.
+
+:func:`run_sweep` validates the sweep file, builds the FMUs once, starts a local Dask cluster
+(or connects to a scheduler), registers the warm-up plugin, submits every run that runs.csv does
+not hold yet, appends each row as its run finishes, then evaluates the sweep's [[checks]],
+draws the plots and writes sweep.json. It returns the table as a pandas DataFrame whose
+``attrs`` hold what sweep.json holds.
+
+Runs that fail are rows (``completed = false``, the reason in ``stop_reason``). A worker lost
+while running a run has its runs rescheduled by Dask on the other workers (or its restarted
+self); a run that was running on ``distributed.scheduler.allowed-failures`` + 1 workers (4 by
+default) that all died is recorded as failed, with Dask's KilledWorker as the reason.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..contract import ScenarioError
+from ..cosim.results import prepare_output_dir, write_json
+from ..cosim.scenario import load_scenario
+from . import checks as sweep_checks
+from . import designs
+from .cluster import dask_client
+from .load import load_sweep
+from .table import RunsFile, columns, finished_runs, metric_columns, row
+
+RESULTS_ROOT = Path("results/sweeps")
+ENGINES = ("fmpy", "direct")
+
+
+@dataclass(frozen=True)
+class Planned:
+    """One run: its parameters and derived keys (the row's columns) and its overrides."""
+
+    values: dict
+    overrides: dict
+
+
+def plan(sweep) -> list[Planned]:
+    """Every run of the sweep in design order; ScenarioError if a [derived] expression cannot be
+    evaluated at some point (e.g. a division by zero)."""
+    out, problems = [], []
+    for i, values in enumerate(designs.points(sweep)):
+        try:
+            derived = designs.derived_values(sweep, values)
+        except ArithmeticError as exc:
+            problems.append(f"derived: run {i} ({values}): {type(exc).__name__} ({exc})")
+            continue
+        out.append(Planned({**values, **derived}, designs.run_overrides(sweep, values)))
+    if problems:
+        raise ScenarioError(sweep.source, problems)
+    return out
+
+
+def fingerprint(sweep, engine: str) -> str:
+    """What decides the runs (the scenario file's bytes, [set], [parameters], [derived],
+    [design], the engine), hashed: --resume refuses a sweep.json of another one."""
+    data = {"scenario": hashlib.sha256(Path(sweep.scenario).read_bytes()).hexdigest(),
+            "set": sweep.set, "parameters": sweep.data["parameters"],
+            "derived": {k: text for k, (text, _) in sweep.derived.items()},
+            "design": [sweep.design, sweep.samples, sweep.seed], "engine": engine}
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def run_sweep(source, *, scheduler: str | None = None, workers: int | None = None,
+              engine: str = "fmpy", out_dir: Path | str | None = None, resume: bool = False,
+              fmu_dir: Path | str | None = None, progress: bool = False, plots: bool = True,
+              log=None):
+    """Run a sweep file (a path, or a shipped sweep's name) on Dask and return runs.csv as a
+    pandas DataFrame (sorted by ``run``; ``attrs`` holds sweep.json: counts, checks, passed).
+
+    scheduler: a scheduler's address (``tcp://HOST:PORT``) or scheduler file; None starts a
+    local cluster of ``workers`` processes (default: one per core), one thread each. resume:
+    run only the rows runs.csv in ``out_dir`` lacks (the same sweep, checked by its
+    fingerprint). log: called with lines for the user (the dashboard address, the counts).
+    Raises ScenarioError for a bad sweep file, engine or output folder, before any run.
+    """
+    sweep = load_sweep(source)
+    if engine not in ENGINES:
+        raise ScenarioError(sweep.source, [f"engine: unknown engine {engine!r} (one of {', '.join(ENGINES)})"])
+    runs = plan(sweep)
+    scenario = load_scenario(sweep.scenario, runs[0].overrides)
+    cols = columns(sweep, metric_columns(scenario))
+    out = prepare_output_dir(out_dir or RESULTS_ROOT / sweep.name, sweep.source)
+    digest = fingerprint(sweep, engine)
+    todo = _todo(out, sweep, cols, digest, resume, len(runs))
+    fmus = _prepare_engine(sweep, scenario, engine, fmu_dir)
+    info = _info(sweep, engine, digest, len(runs), out)
+    write_json(out / "sweep.json", {**info, "status": "running"})
+    start = time.perf_counter()
+    if todo:
+        with dask_client(scheduler, workers) as client, RunsFile(out / "runs.csv", cols) as table:
+            info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
+                        dashboard=client.dashboard_link)
+            (log or (lambda line: None))(f"dashboard: {client.dashboard_link}")
+            _execute(client, sweep, runs, todo, table, engine, fmus, _warm_overrides(scenario, runs[0]),
+                     digest, progress)
+    return _finish(out, sweep, info, time.perf_counter() - start, plots)
+
+
+def _todo(out: Path, sweep, cols, digest: str, resume: bool, n: int) -> list[int]:
+    runs_csv, info_json = out / "runs.csv", out / "sweep.json"
+    has_rows = runs_csv.exists() and runs_csv.stat().st_size > 0
+    if not resume:
+        if has_rows:
+            raise ScenarioError(sweep.source, [f"--out {out}: holds runs.csv of an earlier sweep; --resume "
+                                               f"finishes it, or remove it (or choose another --out) to start again"])
+        return list(range(n))
+    if not has_rows:
+        return list(range(n))
+    try:
+        earlier = json.loads(info_json.read_text()).get("fingerprint")
+    except (OSError, ValueError):
+        earlier = None
+    if earlier != digest:
+        raise ScenarioError(sweep.source, [f"--resume: {out} holds a different sweep (its sweep.json "
+                                           f"{'is missing or unreadable' if earlier is None else 'has another fingerprint'}: "
+                                           f"the sweep file's runs, its scenario file or the engine changed)"])
+    done = finished_runs(runs_csv, cols)
+    if isinstance(done, str):
+        raise ScenarioError(sweep.source, [f"--resume: {done}"])
+    return [i for i in range(n) if i not in done]
+
+
+def _prepare_engine(sweep, scenario, engine: str, fmu_dir) -> str | None:
+    """The folder of the built FMUs (built here, once, where missing or stale), or None."""
+    builtin = [s for s in scenario.components.values() if s.builtin]
+    if engine == "direct":
+        foreign = [f"components.{n}: the direct engine runs only the built-in units, not {s.fmu}"
+                   for n, s in scenario.components.items() if not s.builtin]
+        if foreign:
+            raise ScenarioError(sweep.source, foreign)
+        return None
+    if not builtin:
+        return None
+    from ..cosim.build import DEFAULT_OUT, ensure_fmus
+
+    folder = Path(fmu_dir or DEFAULT_OUT).resolve()
+    ensure_fmus(folder)
+    return str(folder)
+
+
+def _warm_overrides(scenario, first: Planned) -> dict:
+    """The first run's overrides cut to two output intervals, without events or checks."""
+    stop = scenario.start_time + 2 * scenario.record_every * scenario.step_size
+    return {**first.overrides, "experiment.stop_time": stop, "events": [], "checks": []}
+
+
+def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, digest, progress) -> None:
+    """Submit the runs in ``todo`` and append each row as it arrives."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    from .worker import WarmUp, run_one
+
+    plugin = WarmUp(f"flexrobot-warm-up-{digest[:12]}", str(sweep.scenario), warm, engine, fmus)
+    client.register_plugin(plugin)
+    token = uuid.uuid4().hex[:8]
+    futures = {client.submit(run_one, str(sweep.scenario), runs[i].overrides, engine, fmus,
+                             key=f"flexrobot-run-{token}-{i}", pure=False, priority=-i): i for i in todo}
+    bar = tqdm(total=len(todo), unit="run", disable=not progress, dynamic_ncols=True)
+    counts = {"completed": 0, "failed": 0}
+    try:
+        for fut in as_completed(futures):
+            i = futures.pop(fut)
+            result = fut.result() if fut.status == "finished" else _lost(fut)
+            counts["completed" if result["completed"] else "failed"] += 1
+            table.append(row(i, runs[i].values, result, sweep_checks.outcome(result, sweep.classify)))
+            bar.set_postfix(counts, refresh=False)
+            bar.update()
+            fut.release()
+    finally:
+        bar.close()
+        client.unregister_worker_plugin(plugin.name)
+
+
+def _lost(fut) -> dict:
+    """The row of a run that left no result: its workers died, or the scheduler dropped it."""
+    if fut.status == "cancelled":
+        reason = "cancelled: the scheduler dropped the run"
+    else:
+        exc = fut.exception()
+        reason = f"worker lost: {type(exc).__name__}: {' '.join(str(exc).split())}"
+    return {"completed": False, "passed": False, "stop_reason": reason, "t_end": None,
+            "wall_time_s": None, "metrics": None}
+
+
+def _info(sweep, engine: str, digest: str, n: int, out: Path) -> dict:
+    c = sweep.classify
+    return {"name": sweep.name, "description": sweep.description, "file": sweep.source, "out": str(out),
+            "scenario": str(sweep.scenario), "fingerprint": digest, "engine": engine,
+            "design": {"kind": sweep.design, "samples": sweep.samples, "seed": sweep.seed},
+            "set": sweep.set, "parameters": sweep.data["parameters"],
+            "derived": {k: text for k, (text, _) in sweep.derived.items()},
+            "classify": {"metric": c.metric, "converged_below": c.converged_below,
+                         "diverged_above": c.diverged_above}, "runs": n}
+
+
+def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
+    """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json."""
+    import pandas as pd
+
+    table = pd.read_csv(out / "runs.csv", float_precision="round_trip")
+    table = table.sort_values("run", kind="stable").reset_index(drop=True)
+    results = sweep_checks.evaluate(sweep.checks, table)
+    files = ["runs.csv", "sweep.json"]
+    if plots and len(table):
+        from ..visuals.sweep_plots import plot_sweep
+
+        files += [p.name for p in plot_sweep(table, sweep.keys, out, design=sweep.design, title=sweep.name,
+                                             classify=info["classify"])]
+    outcomes = table["outcome"].value_counts()
+    info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,
+                counts={"rows": len(table), "completed": int(table["completed"].sum()),
+                        "failed": int((~table["completed"].astype(bool)).sum()),
+                        "passed": int(table["passed"].sum()),
+                        "outcomes": {k: int(outcomes.get(k, 0)) for k in sweep_checks.OUTCOMES}},
+                checks=results, passed=all(r["passed"] for r in results), files=files)
+    write_json(out / "sweep.json", info)
+    table.attrs.update(info)
+    return table
