@@ -1,8 +1,9 @@
 """A run's outcome, and a sweep's [[checks]] over the whole table.
 
 Outcome (the ``outcome`` column), from the ``[classify]`` table of the sweep file
-(:class:`~flexrobot.sweeps.spec.Classify`), with m the classification metric (per axis: the
-largest axis):
+(:class:`~flexrobot.sweeps.spec.Classify`), with m the classification metric (a column of
+runs.csv such as ``rms_deformation_sigma_2``, or a per-axis metric such as ``final_error``, whose
+largest |axis| counts):
 
 * ``failed``: the run left no result (it raised, or killed the workers that ran it);
 * ``diverged``: the run stopped before its stop time (non-finite values, a failing unit), or m
@@ -32,6 +33,7 @@ import math
 import numpy as np
 
 from .spec import OUTCOMES
+from .table import flatten
 
 WHERE = ("completed", "passed", *OUTCOMES)
 
@@ -50,19 +52,21 @@ def outcome(result: dict | None, classify) -> str:
         return "failed"
     if not result["completed"]:
         return "diverged"
-    value = classification_value(result["metrics"], classify.metric)
+    value = classification_value(flatten(result["metrics"]), classify.metric)
     if not math.isfinite(value) or value > classify.diverged_above:
         return "diverged"
     return "converged" if value <= classify.converged_below else "limit_cycle"
 
 
-def classification_value(metrics: dict, name: str) -> float:
-    """A metric as one number: a per-axis list by its largest |entry|, a missing one as NaN."""
-    value = metrics.get(name)
-    if isinstance(value, (list, tuple)):
-        values = [abs(v) if v is not None else math.nan for v in value]
-        return math.nan if any(math.isnan(v) for v in values) else max(values)
-    return math.nan if value is None else float(value)
+def classification_value(columns: dict, metric: str) -> float:
+    """The metric as one number: a column by its name (``rms_deformation_sigma_2``), a per-axis
+    metric (``final_error``) by its largest |axis|; NaN where a value is missing."""
+    if metric in columns:
+        values = [columns[metric]]
+    else:
+        values = [v for k, v in columns.items() if k.startswith(metric + "_") and k[len(metric) + 1:].isdigit()]
+    values = [math.nan if v is None else abs(float(v)) for v in values]
+    return math.nan if not values or any(math.isnan(v) for v in values) else max(values)
 
 
 def holds(table, where: str) -> np.ndarray:

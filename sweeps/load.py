@@ -63,22 +63,20 @@ def load_sweep(source) -> Sweep:
     if problems:
         raise ScenarioError(str(path), problems)
     params = tuple(_parameter(k, v, raw.get("set", {}), problems) for k, v in raw["parameters"].items())
-    params = tuple(p for p in params if p is not None)
+    params = tuple(p for p in params if p is not None)  # those with a problem are left out below
     kind, samples, seed = _design(raw.get("design", {}), params, problems)
-    derived = _derived(raw.get("derived", {}), params, raw, problems)
+    derived = _derived(raw.get("derived", {}), raw, problems)
     scenario = _scenario_file(raw["scenario"], path.resolve().parent, problems)
     sweep = Sweep(name=raw["name"], description=raw.get("description", ""), source=str(path),
                   scenario=scenario, set=dict(raw.get("set", {})), parameters=params,
                   derived=derived, design=kind, samples=samples, seed=seed,
                   classify=Classify(**raw.get("classify", {})), checks=(), data=raw)
-    if problems or scenario is None:
-        raise ScenarioError(str(path), problems)
-    loaded = _probe(sweep, problems)
+    loaded, overrides = _probe(sweep, problems) if scenario is not None else (None, {})
     if loaded is not None:
         columns = numeric_columns(sweep, metric_columns(loaded))
         _classify(sweep.classify, columns, problems)
         checks = tuple(_check(i, c, sweep, columns, problems) for i, c in enumerate(raw.get("checks", [])))
-        sweep = Sweep(**{**sweep.__dict__, "checks": checks})
+        sweep = Sweep(**{**sweep.__dict__, "checks": checks, "probe": loaded, "probe_overrides": overrides})
     if problems:
         raise ScenarioError(str(path), problems)
     return sweep
@@ -87,21 +85,22 @@ def load_sweep(source) -> Sweep:
 # ---- parameters, design, derived keys ---------------------------------------------------------
 
 def _parameter(key: str, spec, fixed: dict, problems: Problems) -> Parameter | None:
-    where = quoted("parameters", key)
+    """The parameter, or None (its problems added)."""
+    where, before, p = quoted("parameters", key), len(problems), None
     if key in fixed:
-        problems.add(where, f"is also in [set]: a key is either fixed or varied")
-    if isinstance(spec, list):
-        bad = [v for v in spec if isinstance(v, (list, dict))]
-        if not spec:
-            problems.add(where, "an empty list: give at least one value")
-        elif bad:
-            problems.add(where, f"{bad[0]!r}: a list of values holds numbers, booleans or strings")
-        return Parameter(key, values=tuple(spec))
+        problems.add(where, "is also in [set]: a key is either fixed or varied")
     if isinstance(spec, dict):
-        return _distribution(key, spec, problems)
-    problems.add(where, f"{spec!r} is a single value (it belongs in [set]); a parameter takes a "
-                        f"list of values or a distribution: {_DISTRIBUTION_HELP}")
-    return None
+        p = _distribution(key, spec, problems)
+    elif not isinstance(spec, list):
+        problems.add(where, f"{spec!r} is a single value (it belongs in [set]); a parameter takes a "
+                            f"list of values or a distribution: {_DISTRIBUTION_HELP}")
+    elif not spec:
+        problems.add(where, "an empty list: give at least one value")
+    elif any(isinstance(v, (list, dict)) for v in spec):
+        problems.add(where, "a list of values holds numbers, booleans or strings, not lists or tables")
+    else:
+        p = Parameter(key, values=tuple(spec))
+    return p if len(problems) == before else None
 
 
 _DISTRIBUTION_HELP = "normal = [mean, sd], uniform = [low, high] or loguniform = [low, high]"
@@ -142,9 +141,9 @@ def _design(spec: dict, params, problems: Problems) -> tuple[str, int | None, in
     return kind, samples, seed
 
 
-def _derived(spec: dict, params, raw: dict, problems: Problems) -> dict:
+def _derived(spec: dict, raw: dict, problems: Problems) -> dict:
     """key -> (text, parsed expression); every sweep variable must be used."""
-    variables = [p.key for p in params if not p.scenario_key]
+    variables = [k for k in raw["parameters"] if "." not in k]
     out, used, parsed_all = {}, set(), True
     for key, text in spec.items():
         where = quoted("derived", key)
@@ -204,13 +203,20 @@ def probes(sweep: Sweep) -> list[dict]:
 
 
 def _probe(sweep: Sweep, problems: Problems):
-    """The scenario loaded at the first probe, or None; every problem of every probe added once."""
-    first, seen = None, set()
+    """(the scenario loaded at the first probe or None, its overrides); every problem of every
+    probe added once.
+    Parameters with problems of their own are left out, and so are the derived keys that read
+    them."""
+    valid = {p.key for p in sweep.parameters}
+    usable = {k: v for k, v in sweep.derived.items()
+              if {n.id for n in ast.walk(v[1]) if isinstance(n, ast.Name)} <= valid}
+    sweep = Sweep(**{**sweep.__dict__, "derived": usable})
+    first, seen = (None, {}), set()
     for i, values in enumerate(probes(sweep)):
         try:
             overrides = designs.run_overrides(sweep, values)
         except ArithmeticError as exc:
-            _add_once(problems, seen, f"[derived] at {_point(values)}: {type(exc).__name__} ({exc})")
+            _add_once(problems, seen, f"derived: at {_point(values)}: {type(exc).__name__} ({exc})")
             continue
         try:
             loaded = load_scenario(sweep.scenario, overrides)
@@ -219,7 +225,7 @@ def _probe(sweep: Sweep, problems: Problems):
                 _add_once(problems, seen, _relabel(text, sweep, overrides, values))
             continue
         if i == 0:
-            first = loaded
+            first = (loaded, overrides)
     return first
 
 

@@ -23,7 +23,6 @@ from pathlib import Path
 
 from ..contract import ScenarioError
 from ..cosim.results import prepare_output_dir, write_json
-from ..cosim.scenario import load_scenario
 from . import checks as sweep_checks
 from . import designs
 from .cluster import dask_client
@@ -85,7 +84,7 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     if engine not in ENGINES:
         raise ScenarioError(sweep.source, [f"engine: unknown engine {engine!r} (one of {', '.join(ENGINES)})"])
     runs = plan(sweep)
-    scenario = load_scenario(sweep.scenario, runs[0].overrides)
+    scenario = sweep.probe
     cols = columns(sweep, metric_columns(scenario))
     out = prepare_output_dir(out_dir or RESULTS_ROOT / sweep.name, sweep.source)
     digest = fingerprint(sweep, engine)
@@ -99,8 +98,7 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
             info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
                         dashboard=client.dashboard_link)
             (log or (lambda line: None))(f"dashboard: {client.dashboard_link}")
-            _execute(client, sweep, runs, todo, table, engine, fmus, _warm_overrides(scenario, runs[0]),
-                     digest, progress)
+            _execute(client, sweep, runs, todo, table, engine, fmus, _warm_overrides(sweep), digest, progress)
     return _finish(out, sweep, info, time.perf_counter() - start, plots)
 
 
@@ -146,10 +144,12 @@ def _prepare_engine(sweep, scenario, engine: str, fmu_dir) -> str | None:
     return str(folder)
 
 
-def _warm_overrides(scenario, first: Planned) -> dict:
-    """The first run's overrides cut to two output intervals, without events or checks."""
-    stop = scenario.start_time + 2 * scenario.record_every * scenario.step_size
-    return {**first.overrides, "experiment.stop_time": stop, "events": [], "checks": []}
+def _warm_overrides(sweep) -> dict:
+    """The probe's overrides (valid by construction) cut to two output intervals, without events
+    or checks."""
+    s = sweep.probe
+    stop = s.start_time + 2 * s.record_every * s.step_size
+    return {**sweep.probe_overrides, "experiment.stop_time": stop, "events": [], "checks": []}
 
 
 def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, digest, progress) -> None:
@@ -206,14 +206,15 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
     """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json."""
     import pandas as pd
 
-    table = pd.read_csv(out / "runs.csv", float_precision="round_trip")
+    table = pd.read_csv(out / "runs.csv", engine="python")  # Python's float(): exact round trip
     table = table.sort_values("run", kind="stable").reset_index(drop=True)
     results = sweep_checks.evaluate(sweep.checks, table)
     files = ["runs.csv", "sweep.json"]
     if plots and len(table):
         from ..visuals.sweep_plots import plot_sweep
 
-        files += [p.name for p in plot_sweep(table, sweep.keys, out, design=sweep.design, title=sweep.name,
+        files += [p.name for p in plot_sweep(table, [p.key for p in sweep.parameters], out,
+                                             design=sweep.design, title=sweep.name,
                                              classify=info["classify"])]
     outcomes = table["outcome"].value_counts()
     info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,

@@ -33,7 +33,8 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Classify:
-    """A run's outcome from ``metric`` (a metric of summary.json; per axis: the largest): not
+    """A run's outcome from ``metric`` (a metric column, or a per-axis metric by its largest
+    axis): not
     completed or above ``diverged_above`` is diverged, at or below ``converged_below`` converged,
     in between a limit cycle; a run that left no result (it raised, or killed its workers) failed."""
 
@@ -75,6 +76,10 @@ class Sweep:
     classify: Classify
     checks: tuple[SweepCheck, ...]
     data: dict = field(repr=False, default_factory=dict)
+    #: the scenario loaded at the first probe (each parameter's first value or center), and the
+    #: overrides it was loaded with: the metric columns and the workers' warm-up come from it
+    probe: object = field(repr=False, default=None)
+    probe_overrides: dict = field(repr=False, default_factory=dict)
 
     @property
     def keys(self) -> list[str]:

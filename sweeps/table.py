@@ -58,7 +58,7 @@ def row(index: int, values: dict, result: dict, outcome: str) -> dict:
     worker returned, see :func:`flexrobot.sweeps.worker.run_one`)."""
     return {"run": index, **values, "completed": result["completed"], "passed": result["passed"],
             "stop_reason": result["stop_reason"], "t_end": result["t_end"],
-            "wall_time_s": result["wall_time_s"], **flatten(result.get("metrics", {})), "outcome": outcome}
+            "wall_time_s": result["wall_time_s"], **flatten(result["metrics"] or {}), "outcome": outcome}
 
 
 def _cell(value) -> str:

@@ -1,0 +1,307 @@
+"""Sweeps on Dask (flexrobot.sweeps): the designs, the validation of sweep files, a local
+cluster, a scheduler with workers started here, a worker killed mid-sweep, a sweep killed and
+resumed, and the rows against run_scenario, bit for bit. Runs are a few tenths of a second of
+simulated time; every listener binds to 127.0.0.1."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexrobot.cli import main
+from flexrobot.cosim.run import run_scenario
+from flexrobot.sweeps import load_sweep, plan, points, run_sweep
+from flexrobot.sweeps.table import flatten
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def rows_of(path: Path) -> int:
+    return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
+
+
+# ---- designs ---------------------------------------------------------------------------------
+
+GRID = """name = "g"
+scenario = "paper-ilrci"
+[parameters]
+"fast.Rf" = [10.0, 100.0]
+"slow.boundary_layer" = [0.0, 0.02, 0.05]
+"""
+
+
+def test_grid_is_the_product_in_written_order_last_key_fastest(tmp_path):
+    sweep = load_sweep(write(tmp_path, GRID))
+    assert points(sweep) == [{"fast.Rf": r, "slow.boundary_layer": b}
+                             for r in (10.0, 100.0) for b in (0.0, 0.02, 0.05)]
+
+
+def random_sweep(tmp_path, kind: str, seed: int, samples: int = 64) -> list[dict]:
+    text = f"""name = "r"
+scenario = "paper-ilrci"
+[parameters]
+"plant.m_0" = {{ normal = [40.0, 2.0] }}
+"plant.k_b" = {{ uniform = [450.0, 550.0] }}
+"fast.Rf" = {{ loguniform = [1.0, 1000.0] }}
+"slow.N" = [1, 2, 3]
+[design]
+kind = "{kind}"
+samples = {samples}
+seed = {seed}
+"""
+    return points(load_sweep(write(tmp_path, text, f"{kind}-{seed}.toml")))
+
+
+@pytest.mark.parametrize("kind", ["random", "latin-hypercube", "sobol"])
+def test_random_designs_are_reproducible_and_in_range(tmp_path, kind):
+    a, b, c = (random_sweep(tmp_path, kind, s) for s in (1, 1, 2))
+    assert a == b and a != c and len(a) == 64
+    k_b = np.array([p["plant.k_b"] for p in a])
+    rf = np.array([p["fast.Rf"] for p in a])
+    assert k_b.min() >= 450.0 and k_b.max() <= 550.0
+    assert rf.min() >= 1.0 and rf.max() <= 1000.0
+    assert {p["slow.N"] for p in a} == {1, 2, 3}
+    m_0 = np.array([p["plant.m_0"] for p in a])
+    assert abs(m_0.mean() - 40.0) < 3 * 2.0 / math.sqrt(64)
+    if kind != "random":  # LHS and a Sobol net of 2^6 points: one point in each 1/64 stratum
+        strata = np.floor((k_b - 450.0) / 100.0 * 64).astype(int)
+        assert sorted(strata) == list(range(64))
+        log_strata = np.floor(np.log10(rf) / 3.0 * 64).astype(int)
+        assert sorted(log_strata) == list(range(64))
+
+
+def test_derived_keys_follow_the_sweep_variable(tmp_path):
+    sweep = load_sweep(write(tmp_path, """name = "d"
+scenario = "periodic"
+[set]
+"experiment.stop_time" = 1.0
+[parameters]
+rc_scale = [0.5, 2.0]
+[derived]
+"slow.Q0_0" = "15 * rc_scale"
+"slow.Qk_2" = "20.0 * rc_scale ** 2"
+"""))
+    runs = plan(sweep)
+    assert [r.overrides for r in runs] == [
+        {"experiment.stop_time": 1.0, "slow.Q0_0": 7.5, "slow.Qk_2": 5.0},
+        {"experiment.stop_time": 1.0, "slow.Q0_0": 30.0, "slow.Qk_2": 80.0}]
+    assert runs[0].values == {"rc_scale": 0.5, "slow.Q0_0": 7.5, "slow.Qk_2": 5.0}
+
+
+# ---- bad sweep files: exit 2, one error line each, nothing run -----------------------------------
+
+BAD = {
+    "unknown key": ('"fast.Qf_jont" = [1.0]', "", 'parameters."fast.Qf_jont": FastLQR has no variable'),
+    "not a distribution": ('"plant.m_0" = { gaussian = [40.0, 2.0] }', "",
+                           'parameters."plant.m_0": {\'gaussian\'} is not a distribution'),
+    "empty list": ('"fast.Rf" = []', "", 'parameters."fast.Rf": an empty list'),
+    "random without samples": ('"plant.k_b" = { uniform = [450.0, 550.0] }', '[design]\nkind = "random"',
+                               "design.samples: a random design needs samples"),
+    "refused value": ('"slow.Q0_0" = [15.0, -1.0]', "", 'parameters."slow.Q0_0": -1.0 is below the minimum 0'),
+    "grid of a distribution": ('"plant.k_b" = { uniform = [450.0, 550.0] }', "",
+                               'parameters."plant.k_b": is a distribution (uniform); a grid takes lists'),
+    "unknown check column": ('"fast.Rf" = [1.0]', '[[checks]]\nstat = "max"\ncolumn = "final_err_0"\nmax = 1.0',
+                             "checks[0].column: 'final_err_0' is not a numeric column of runs.csv"),
+    "unknown derived name": ('s = [1.0]', '[derived]\n"slow.Q0_0" = "15 * scale"',
+                             "derived.\"slow.Q0_0\": '15 * scale' uses 'scale', which is not a sweep variable"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_sweep_file_is_one_error_line_and_exit_2(tmp_path, capsys, case):
+    params, extra, expected = BAD[case]
+    path = write(tmp_path, f'name = "bad"\nscenario = "paper-ilrci"\n[parameters]\n{params}\n{extra}\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [f"error: {path}: {lines[0].split(': ', 2)[2]}"] and expected in lines[0], lines
+    assert not out.exists()
+
+
+def test_a_missing_scenario_is_named(tmp_path, capsys):
+    path = write(tmp_path, 'name = "bad"\nscenario = "paper-ilrc"\n[parameters]\n"fast.Rf" = [1.0]\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"error: {path}: scenario: 'paper-ilrc': no such file, and no shipped scenario of that "
+                   f"name (did you mean 'paper-ilrci', 'paper-ilrci-10ms'?) (flexrobot scenarios lists them)"]
+
+
+# ---- a local cluster; rows against run_scenario --------------------------------------------------
+
+LOCAL = """name = "local"
+scenario = "paper-ilrci"
+[set]
+"experiment.stop_time" = 0.3
+"output.interval" = 0.01
+[parameters]
+"experiment.step_size" = [0.001, 0.01]
+"slow.boundary_layer" = [0.0, 0.05]
+[[checks]]
+name = "the 1 ms runs complete"
+stat = "fraction"
+where = "completed"
+filter = { "experiment.step_size" = 0.001 }
+min = 1.0
+[[checks]]
+name = "the 10 ms runs diverge"
+stat = "count"
+where = "diverged"
+filter = { "experiment.step_size" = { min = 0.005 } }
+min = 2
+"""
+
+
+def same(a, b) -> bool:
+    return (a == b) or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+def test_local_cluster_rows_equal_run_scenario_bit_for_bit(tmp_path):
+    path = write(tmp_path, LOCAL)
+    out = tmp_path / "out"
+    table = run_sweep(path, workers=2, engine="direct", out_dir=out)
+    sweep = load_sweep(path)
+    assert list(table["run"]) == [0, 1, 2, 3]
+    assert list(table.columns[:8]) == ["run", "experiment.step_size", "slow.boundary_layer", "completed",
+                                       "passed", "stop_reason", "t_end", "wall_time_s"]
+    for run, planned in zip(table.itertuples(index=False), plan(sweep)):
+        s = run_scenario(sweep.scenario, planned.overrides, engine="direct", plots=False)
+        row = table.iloc[run.run]
+        assert row["completed"] == s["completed"] and row["stop_reason"] == s["stop_reason"]
+        assert row["t_end"] == s["t_end"]
+        for name, value in flatten(s["metrics"]).items():
+            assert same(row[name], value), (run.run, name, row[name], value)
+    assert list(table["outcome"][table["experiment.step_size"] == 0.01]) == ["diverged", "diverged"]
+    info = json.loads((out / "sweep.json").read_text())
+    assert [c["status"] for c in info["checks"]] == ["pass", "pass"] and info["passed"] is True
+    assert info["counts"]["rows"] == 4 and info["counts"]["completed"] == 2 and info["status"] == "done"
+    assert (out / "heatmap.png").stat().st_size > 0
+
+
+# ---- a scheduler and workers started here; one of them killed mid-sweep -----------------------------
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """(scheduler file, worker nanny processes) of a scheduler and two workers on 127.0.0.1."""
+    file = tmp_path / "scheduler.json"
+    dask = str(Path(sys.executable).with_name("dask"))
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address",
+                               "127.0.0.1:0", "--scheduler-file", str(file)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    deadline = time.monotonic() + 60
+    while not file.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    worker = [dask, "worker", "--scheduler-file", str(file), "--host", "127.0.0.1", "--nthreads", "1",
+              "--nworkers", "1", "--no-dashboard"]
+    procs += [subprocess.Popen(worker, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(2)]
+    try:
+        yield file, procs[1:]
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def worker_child(nanny: subprocess.Popen, other_than: int | None = None):
+    """The live worker process a nanny started (another than ``other_than``)."""
+    import psutil
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        children = [c for c in psutil.Process(nanny.pid).children()
+                    if c.pid != other_than and c.status() != psutil.STATUS_ZOMBIE]
+        if children:
+            return children[0]
+        time.sleep(0.2)
+    raise AssertionError("the nanny started no worker")
+
+
+def test_scheduler_fmus_and_a_worker_killed_mid_sweep(tmp_path, scheduler, fmu_dir):
+    file, nannies = scheduler
+    path = write(tmp_path, """name = "remote"
+scenario = "paper-ilrci"
+[set]
+"experiment.stop_time" = 0.5
+[parameters]
+"fast.Rf" = [90.0, 100.0, 110.0, 120.0, 130.0, 140.0, 150.0, 160.0]
+""")
+    out = tmp_path / "out"
+    result = {}
+    thread = threading.Thread(target=lambda: result.update(table=run_sweep(
+        path, scheduler=str(file), workers=2, engine="fmpy", fmu_dir=fmu_dir, out_dir=out, plots=False)))
+    thread.start()
+    victim = worker_child(nannies[0])
+    deadline = time.monotonic() + 120
+    while rows_of(out / "runs.csv") < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert rows_of(out / "runs.csv") < 7, "the sweep ended before a worker could be killed"
+    victim.send_signal(signal.SIGKILL)
+    thread.join(timeout=300)
+    table = result["table"]
+    assert sorted(table["run"]) == list(range(8)) and bool(table["completed"].all())
+    worker_child(nannies[0], other_than=victim.pid)  # the nanny replaced the killed worker
+    assert table.attrs["workers"] == 2
+
+
+# ---- a sweep killed, then resumed ----------------------------------------------------------------
+
+RESUMED = """name = "resumed"
+scenario = "paper-ilrci"
+[set]
+"experiment.stop_time" = 1.5
+[parameters]
+"slow.Q0_0" = { normal = [10.0, 10.0] }
+"fast.Rf" = { uniform = [90.0, 110.0] }
+[design]
+kind = "random"
+samples = 10
+seed = 3
+"""
+
+
+def test_a_killed_sweep_resumes_with_every_run_once(tmp_path, capsys):
+    path = write(tmp_path, RESUMED)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "flexrobot.cli", "sweep", str(path), "--workers", "1", "--engine",
+           "direct", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while rows_of(out / "runs.csv") < 3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the command and its local cluster
+    proc.wait()
+    before = (out / "runs.csv").read_text()
+    assert 3 <= rows_of(out / "runs.csv") < 10
+    assert main(["sweep", str(path), "--out", str(out)]) == 2  # not without --resume
+    assert "--resume finishes it" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--workers", "1", "--engine", "direct", "--out", str(out), "--resume"]) == 0
+    after = (out / "runs.csv").read_text()
+    kept = before[: before.rfind("\n") + 1]
+    assert after.startswith(kept)
+    runs = [int(line.split(",")[0]) for line in after.splitlines()[1:]]
+    assert sorted(runs) == list(range(10))
+    refused = [line for line in after.splitlines()[1:] if "below the minimum 0 declared for Q0_0" in line]
+    assert refused and all(",false,false,error: ScenarioError:" in line and line.endswith(",failed") for line in refused)
+    path.write_text(RESUMED.replace("seed = 3", "seed = 4"))
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--engine", "direct", "--out", str(out), "--resume"]) == 2
+    assert "holds a different sweep" in capsys.readouterr().err
