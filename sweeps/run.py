@@ -58,12 +58,14 @@ def plan(sweep) -> list[Planned]:
 
 
 def fingerprint(sweep, engine: str) -> str:
-    """What decides the runs (the scenario file's bytes, [set], [parameters], [derived],
-    [design], the engine), hashed: --resume refuses a sweep.json of another one."""
+    """What decides the rows (the scenario file's bytes, [set], [parameters], [derived],
+    [design], [classify], the engine), hashed: --resume refuses a sweep.json of another one,
+    and accepts changed [[checks]] (they are evaluated on the whole table at the end)."""
     data = {"scenario": hashlib.sha256(Path(sweep.scenario).read_bytes()).hexdigest(),
             "set": sweep.set, "parameters": sweep.data["parameters"],
             "derived": {k: text for k, (text, _) in sweep.derived.items()},
-            "design": [sweep.design, sweep.samples, sweep.seed], "engine": engine}
+            "design": [sweep.design, sweep.samples, sweep.seed], "classify": sweep.data.get("classify", {}),
+            "engine": engine}
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
 
 

@@ -12,7 +12,10 @@ client, before anything is submitted, and every worker loads those files.
 from __future__ import annotations
 
 import asyncio
+import atexit
 import logging
+import os
+import shutil
 import time
 
 from distributed import WorkerPlugin
@@ -50,3 +53,18 @@ class WarmUp(WorkerPlugin):
         result = run_one(*self.args)
         if result["metrics"] is None:  # the sweep's runs will say why, row by row
             log.warning("flexrobot warm-up run failed: %s", result["stop_reason"])
+        if self.args[2] == "fmpy":
+            atexit.register(_leave_before_fmu_teardown)
+
+
+def _leave_before_fmu_teardown() -> None:
+    """pythonfmu 0.7.0's binaries can corrupt the heap when the interpreter tears them down
+    (glibc then prints 'free(): corrupted ...'; tests/fmu_worker.py leaves early for the same
+    reason). Registered last, this runs first at exit: it removes the extracted FMUs, which the
+    skipped handlers would have, and leaves the worker process before the teardown."""
+    from ..cosim.components.fmu import extracted_folders
+
+    for folder in extracted_folders():
+        shutil.rmtree(folder, ignore_errors=True)
+    logging.shutdown()
+    os._exit(0)

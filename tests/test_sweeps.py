@@ -262,6 +262,40 @@ scenario = "paper-ilrci"
     assert table.attrs["workers"] == 2
 
 
+def test_a_run_whose_workers_die_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
+    import dask
+    import psutil
+
+    path = write(tmp_path, """name = "dying"
+scenario = "paper-ilrci"
+[set]
+"experiment.stop_time" = 0.5
+[parameters]
+"fast.Rf" = [90.0, 100.0, 110.0, 120.0, 130.0, 140.0]
+""")
+    out = tmp_path / "out"
+    result = {}
+    # no second chance: the run on the worker killed here is recorded at once, as one that
+    # killed allowed-failures + 1 workers would be
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        thread = threading.Thread(target=lambda: result.update(table=run_sweep(
+            path, workers=1, engine="direct", out_dir=out, plots=False)))
+        thread.start()
+        deadline = time.monotonic() + 120
+        while rows_of(out / "runs.csv") < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert rows_of(out / "runs.csv") < 5, "the sweep ended before its worker could be killed"
+        workers = [c for c in psutil.Process().children() if "spawn_main" in " ".join(c.cmdline())]
+        assert len(workers) == 1
+        workers[0].kill()
+        thread.join(timeout=300)
+    table = result["table"]
+    assert sorted(table["run"]) == list(range(6))
+    lost = table[table["stop_reason"].str.startswith("worker lost: KilledWorker")]
+    assert len(lost) == 1 and not lost["completed"].any() and list(lost["outcome"]) == ["failed"]
+    assert int(table["completed"].sum()) == 5
+
+
 # ---- a sweep killed, then resumed ----------------------------------------------------------------
 
 RESUMED = """name = "resumed"

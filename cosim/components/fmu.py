@@ -69,6 +69,11 @@ def extracted(path: Path, model_identifier: str) -> Path:
     return unzipdir
 
 
+def extracted_folders() -> list[Path]:
+    """The folders this process extracted FMUs to (removed at exit)."""
+    return list(_EXTRACTED.values())
+
+
 def load_description(path: Path):
     """The model description of an FMI 2.0 Co-Simulation FMU; FMUError naming the problem."""
     path = Path(path)
