@@ -40,13 +40,14 @@ def parse_expression(text: str, names) -> tuple[ast.AST | None, str | None]:
             known = ", ".join(names) or "none"
             return None, f"{text!r} uses {node.id!r}, which is not a sweep variable (sweep variables: {known})"
         allowed = (ast.BinOp, ast.UnaryOp, ast.Name, ast.Load, *_OPS)
-        if not (isinstance(node, allowed) or (isinstance(node, ast.Constant) and _is_number(node.value))):
+        if not (isinstance(node, allowed) or (isinstance(node, ast.Constant) and is_number(node.value))):
             return None, (f"{text!r}: only numbers, sweep variables, + - * / ** and parentheses "
                           f"are allowed (not {type(node).__name__})")
     return tree, None
 
 
-def _is_number(value) -> bool:
+def is_number(value) -> bool:
+    """A TOML number (an int or a float, not a boolean)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ast
 import math
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -76,7 +77,7 @@ def load_sweep(source) -> Sweep:
         columns = numeric_columns(sweep, metric_columns(loaded))
         _classify(sweep.classify, columns, problems)
         checks = tuple(_check(i, c, sweep, columns, problems) for i, c in enumerate(raw.get("checks", [])))
-        sweep = Sweep(**{**sweep.__dict__, "checks": checks, "probe": loaded, "probe_overrides": overrides})
+        sweep = replace(sweep, checks=checks, probe=loaded, probe_overrides=overrides)
     if problems:
         raise ScenarioError(str(path), problems)
     return sweep
@@ -114,7 +115,7 @@ def _distribution(key: str, spec: dict, problems: Problems) -> Parameter | None:
         return None
     (name, args), = spec.items()
     what = " and ".join(DISTRIBUTIONS[name])
-    if not (isinstance(args, list) and len(args) == 2 and all(designs._is_number(a) and math.isfinite(a) for a in args)):
+    if not (isinstance(args, list) and len(args) == 2 and all(designs.is_number(a) and math.isfinite(a) for a in args)):
         problems.add(where, f"{name} = {args!r}: give two finite numbers, its {what}")
         return None
     a, b = float(args[0]), float(args[1])
@@ -210,7 +211,7 @@ def _probe(sweep: Sweep, problems: Problems):
     valid = {p.key for p in sweep.parameters}
     usable = {k: v for k, v in sweep.derived.items()
               if {n.id for n in ast.walk(v[1]) if isinstance(n, ast.Name)} <= valid}
-    sweep = Sweep(**{**sweep.__dict__, "derived": usable})
+    sweep = replace(sweep, derived=usable)
     first, seen = (None, {}), set()
     for i, values in enumerate(probes(sweep)):
         try:
@@ -288,7 +289,7 @@ def _filter_problem(where: str, key: str, value, sweep: Sweep, problems: Problem
     if key not in sweep.keys:
         problems.add(quoted(where, key), f"is not a parameter of the sweep{close(key, sweep.keys)}")
     elif isinstance(value, dict) and (not value or set(value) - {"min", "max"}
-                                      or not all(designs._is_number(v) for v in value.values())):
+                                      or not all(designs.is_number(v) for v in value.values())):
         problems.add(quoted(where, key), f"{value!r}: a range is {{ min = a, max = b }} (either or both)")
     elif isinstance(value, list) and not value:
         problems.add(quoted(where, key), "an empty list matches no run")

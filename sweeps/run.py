@@ -92,9 +92,10 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     digest = fingerprint(sweep, engine)
     todo = _todo(out, sweep, cols, digest, resume, len(runs))
     fmus = _prepare_engine(sweep, scenario, engine, fmu_dir)
-    info = _info(sweep, engine, digest, len(runs), out)
+    earlier = _earlier(out) if len(todo) < len(runs) else {}
+    info = {**earlier, **_info(sweep, engine, digest, len(runs), out)}
     write_json(out / "sweep.json", {**info, "status": "running"})
-    start = time.perf_counter()
+    start = time.perf_counter() - earlier.get("wall_time_s", 0.0)
     if todo:
         with dask_client(scheduler, workers) as client, RunsFile(out / "runs.csv", cols) as table:
             info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
@@ -126,6 +127,12 @@ def _todo(out: Path, sweep, cols, digest: str, resume: bool, n: int) -> list[int
     if isinstance(done, str):
         raise ScenarioError(sweep.source, [f"--resume: {done}"])
     return [i for i in range(n) if i not in done]
+
+
+def _earlier(out: Path) -> dict:
+    """What the sweep.json of the sweep being resumed says about where and how long it ran."""
+    data = json.loads((out / "sweep.json").read_text())
+    return {k: data[k] for k in ("scheduler", "workers", "dashboard", "wall_time_s") if data.get(k) is not None}
 
 
 def _prepare_engine(sweep, scenario, engine: str, fmu_dir) -> str | None:
@@ -183,12 +190,14 @@ def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, dig
 
 
 def _lost(fut) -> dict:
-    """The row of a run that left no result: its workers died, or the scheduler dropped it."""
+    """The row of a run that left no result: its workers died (KilledWorker), the task itself
+    failed outside run_one's guard, or the scheduler dropped it."""
     if fut.status == "cancelled":
         reason = "cancelled: the scheduler dropped the run"
     else:
         exc = fut.exception()
-        reason = f"worker lost: {type(exc).__name__}: {' '.join(str(exc).split())}"
+        kind = "worker lost" if type(exc).__name__ == "KilledWorker" else "error"
+        reason = f"{kind}: {type(exc).__name__}: {' '.join(str(exc).split())}"
     return {"completed": False, "passed": False, "stop_reason": reason, "t_end": None,
             "wall_time_s": None, "metrics": None}
 
@@ -219,7 +228,7 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
                                              design=sweep.design, title=sweep.name,
                                              classify=info["classify"])]
     outcomes = table["outcome"].value_counts()
-    info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,
+    info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,  # all invocations
                 counts={"rows": len(table), "completed": int(table["completed"].sum()),
                         "failed": int((~table["completed"].astype(bool)).sum()),
                         "passed": int(table["passed"].sum()),

@@ -3,10 +3,10 @@
 ``plot_sweep(table, keys, out_dir, design=..., classify=...)`` writes, by the shape of the sweep:
 
 * a grid over one parameter: ``metrics.png``, the metrics (final error, RMS error over the
-  second half, peak motor torque; per axis) against the parameter, each point coloured by the
-  run's outcome;
-* a grid over two: ``heatmap.png``, the classification metric (by default the final error,
-  largest axis; log10) and the outcome
+  second half, peak motor torque, RMS joint deformation; per axis or joint) against the
+  parameter, each point coloured by the run's outcome;
+* a grid over two: ``heatmap.png``, the classification metric of the runs that completed (by
+  default the final error, largest axis; log10) and the outcome
   (converged / limit cycle / diverged / failed) over the two parameters;
 * a random design (or a grid over more): ``ecdf.png``, the empirical distribution functions of
   the metrics, and ``scatter.png``, the classification metric against each parameter.
@@ -28,10 +28,13 @@ __all__ = ["plot_sweep"]
 
 #: (column prefix, axis label) of the per-axis metrics drawn, on log scales
 FAMILIES = (("final_error", "final |e| (rad)"), ("rms_error_second_half", "RMS e, second half (rad)"),
-            ("peak_tau_m", "peak |τₘ| (N·m)"))
+            ("peak_tau_m", "peak |τₘ| (N·m)"), ("rms_deformation_sigma", "RMS joint deformation σ (rad)"))
 OUTCOME_COLORS = {"converged": "tab:green", "limit_cycle": "tab:orange", "diverged": "tab:red",
                   "failed": "tab:gray"}
-_AXIS = {"0": "base", "1": "joint 1", "2": "joint 2"}
+_AXIS = ("base", "joint 1", "joint 2")
+_MARKERS = "os^"
+#: per-axis metrics whose index 0 is joint 1 (tau_m1, tau_m2)
+_JOINTS_ONLY = ("peak_tau_m",)
 _PANEL_W, _PANEL_H = 3.3, 2.6
 #: drawn in place of 0 (or less) on a log axis
 _FLOOR = 1e-16
@@ -80,6 +83,11 @@ def _columns(table, prefix: str) -> list[str]:
     return [c for c in table.columns if c.startswith(prefix + "_") and c[len(prefix) + 1:].isdigit()]
 
 
+def _axis(prefix: str, col: str) -> int:
+    """0 base, 1 joint 1, 2 joint 2 of a per-axis column."""
+    return int(col[len(prefix) + 1:]) + (1 if prefix in _JOINTS_ONLY else 0)
+
+
 def _numeric(series):
     """(x positions, tick labels or None): numbers as they are, anything else by category."""
     if series.dtype.kind in "iuf":
@@ -121,10 +129,11 @@ def _metrics_figure(table, key, path, title, classify):
     fig, axes = _figure(len(families), f"{title}: metrics against {key}")
     colors = t["outcome"].map(OUTCOME_COLORS).to_numpy()
     for ax, (prefix, label) in zip(axes, families):
-        for col, marker in zip(_columns(t, prefix), "os^"):
+        for col in _columns(t, prefix):
             y = _positive(t[col].to_numpy(dtype=float))
             ax.plot(x, y, color="0.6", lw=0.8)
-            ax.scatter(x, y, c=colors, marker=marker, s=22, zorder=3, label=_AXIS.get(col[-1], col))
+            i = _axis(prefix, col)
+            ax.scatter(x, y, c=colors, marker=_MARKERS[i], s=22, zorder=3, label=_AXIS[i])
         if prefix == classify["metric"]:
             ax.axhline(classify["converged_below"], color="tab:green", ls="--", lw=0.8)
         ax.set_yscale("log")
@@ -150,14 +159,21 @@ def _grid(table, keys, values):
 
 
 def _heatmaps(table, keys, path, title, classify):
+    import matplotlib
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
     fig, (ax_e, ax_o) = _figure(2, f"{title}: {keys[0]} × {keys[1]}", width=_PANEL_W + 0.9)
     metric = classify["metric"]
-    rows, cols, err = _grid(table, keys, np.log10(_positive(_class_value(table, metric))))
-    im = ax_e.pcolormesh(err, cmap="viridis", shading="flat")
+    value = np.where(table["completed"].astype(bool), _class_value(table, metric), np.nan)  # stopped: blank
+    rows, cols, err = _grid(table, keys, np.log10(_positive(value)))
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.88")
+    im = ax_e.pcolormesh(np.ma.masked_invalid(err), cmap=cmap, shading="flat")
     fig.colorbar(im, ax=ax_e, label=f"log₁₀ {metric}")
+    if err.size <= 144:  # small grids: the value in each cell
+        for (r, c), v in np.ndenumerate(err):
+            ax_e.text(c + 0.5, r + 0.5, f"{10 ** v:.2g}" if np.isfinite(v) else "stopped",
+                      ha="center", va="center", fontsize=7, color="w" if np.isfinite(v) else "0.3")
     names = list(OUTCOME_COLORS)
     _, _, cls = _grid(table, keys, table["outcome"].map(names.index).to_numpy(dtype=float))
     cmap = ListedColormap([OUTCOME_COLORS[k] for k in names])
@@ -182,7 +198,7 @@ def _ecdf_figure(table, path, title):
         for col in _columns(table, prefix):
             v = np.sort(_positive(table[col].to_numpy(dtype=float)))
             v = v[np.isfinite(v)]
-            ax.step(v, np.arange(1, v.size + 1) / len(table), where="post", label=_AXIS.get(col[-1], col))
+            ax.step(v, np.arange(1, v.size + 1) / len(table), where="post", label=_AXIS[_axis(prefix, col)])
         ax.set_xscale("log")
         ax.set_xlabel(label)
         ax.set_ylabel("fraction of runs ≤ x")
