@@ -291,9 +291,10 @@ scenario = "paper-ilrci"
         thread.join(timeout=300)
     table = result["table"]
     assert sorted(table["run"]) == list(range(6))
+    # the run it was running, and the one Dask had already queued there (worker-saturation)
     lost = table[table["stop_reason"].str.startswith("worker lost: KilledWorker")]
-    assert len(lost) == 1 and not lost["completed"].any() and list(lost["outcome"]) == ["failed"]
-    assert int(table["completed"].sum()) == 5
+    assert 1 <= len(lost) <= 2 and not lost["completed"].any() and set(lost["outcome"]) == {"failed"}
+    assert int(table["completed"].sum()) == 6 - len(lost)
 
 
 # ---- a sweep killed, then resumed ----------------------------------------------------------------
