@@ -8,12 +8,15 @@ FMUs) before the clock starts, then ``run_sweep`` on it is timed (validation, FM
 plugin, submission, runs.csv, checks; no plots) with the best of ``--repeats``. The per-run
 overhead is the sweep's time on 1 worker minus the same runs in a plain loop of run_scenario in
 this process, over the number of runs; and, beyond the master's own stepping (the runs'
-``wall_time_s``), the sweep's time minus the sum of those.
+``wall_time_s``), the sweep's time minus the sum of those. On a shared machine the runs
+themselves slow down when both workers run (compare their mean stepping time on 1 and 2 workers);
+the share of the sweep's time the workers spend stepping tells the sweep's own cost apart.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -79,13 +82,17 @@ def main() -> None:
         tmp = Path(tmp)
         path = tmp / "sweep.toml"
         path.write_text(SWEEP.format(stop=args.stop_time, values=values))
+        load = os.getloadavg()[0]
         loop = plain_loop(path, args.engine, args.repeats)
-        (w1, runs1), (w2, _) = (on_cluster(n, path, args.engine, args.repeats, tmp) for n in (1, 2))
+        (w1, runs1), (w2, runs2) = (on_cluster(n, path, args.engine, args.repeats, tmp) for n in (1, 2))
     n = args.runs
-    print(f"{n} runs of {args.stop_time:g} s, paper-ilrci, engine {args.engine}, best of {args.repeats}")
+    print(f"{n} runs of {args.stop_time:g} s, paper-ilrci, engine {args.engine}, best of {args.repeats} "
+          f"(load average {load:.1f} at the start, {os.getloadavg()[0]:.1f} at the end, {os.cpu_count()} cores)")
     print(f"  plain loop of run_scenario:  {loop:7.2f} s  ({n / loop:.2f} runs/s)")
     print(f"  sweep, 1 worker:             {w1:7.2f} s  ({n / w1:.2f} runs/s)")
     print(f"  sweep, 2 workers:            {w2:7.2f} s  ({n / w2:.2f} runs/s, {w1 / w2:.2f}x 1 worker)")
+    print(f"  a run's own stepping (wall_time_s), mean: {runs1 / n:.3f} s on 1 worker, {runs2 / n:.3f} s on 2; "
+          f"workers stepping {runs1 / w1:.0%} / {runs2 / (2 * w2):.0%} of the sweep's time")
     print(f"  overhead per run over run_scenario:            {1e3 * (w1 - loop) / n:6.1f} ms")
     print(f"  overhead per run over the master's own stepping: {1e3 * (w1 - runs1) / n:6.1f} ms")
 
