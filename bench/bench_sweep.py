@@ -6,11 +6,12 @@
 Each worker count gets its own local cluster, started and warmed up (compiled kernels, extracted
 FMUs) before the clock starts, then ``run_sweep`` on it is timed (validation, FMU check, warm-up
 plugin, submission, runs.csv, checks; no plots) with the best of ``--repeats``. The per-run
-overhead is the sweep's time on 1 worker minus the same runs in a plain loop of run_scenario in
-this process, over the number of runs; and, beyond the master's own stepping (the runs'
-``wall_time_s``), the sweep's time minus the sum of those. On a shared machine the runs
-themselves slow down when both workers run (compare their mean stepping time on 1 and 2 workers);
-the share of the sweep's time the workers spend stepping tells the sweep's own cost apart.
+overhead of the sweep is what it spends beyond the master's own stepping (the runs'
+``wall_time_s``) on 1 worker, minus what a plain loop of run_scenario in this process spends
+beyond it (run_scenario's own set-up: scenario, FMU instances, metrics), over the number of runs:
+subtracting the stepping makes it insensitive to the runs' speed, which other work on a shared
+machine changes from one measurement to the next (the plain difference of wall times is
+printed too). Compare the runs' mean stepping time on 1 and 2 workers to see that slowdown.
 """
 
 from __future__ import annotations
@@ -53,20 +54,21 @@ def on_cluster(n_workers: int, path: Path, engine: str, repeats: int, tmp: Path)
     return best
 
 
-def plain_loop(path: Path, engine: str, repeats: int) -> float:
-    """Best time of the same runs, one after the other, with run_scenario in this process."""
+def plain_loop(path: Path, engine: str, repeats: int) -> tuple[float, float]:
+    """Best (time, sum of the runs' master wall times) of the same runs, one after the other,
+    with run_scenario in this process."""
     from flexrobot.cosim.run import run_scenario
     from flexrobot.sweeps import load_sweep, plan
 
     sweep = load_sweep(path)
     runs = plan(sweep)
     run_scenario(sweep.scenario, runs[0].overrides, engine=engine, plots=False)  # warm-up
-    best = float("inf")
+    best = (float("inf"), 0.0)
     for _ in range(repeats):
         start = time.perf_counter()
-        for r in runs:
-            run_scenario(sweep.scenario, r.overrides, engine=engine, plots=False)
-        best = min(best, time.perf_counter() - start)
+        stepping = sum(run_scenario(sweep.scenario, r.overrides, engine=engine, plots=False)["wall_time_s"]
+                       for r in runs)
+        best = min(best, (time.perf_counter() - start, stepping))
     return best
 
 
@@ -83,7 +85,7 @@ def main() -> None:
         path = tmp / "sweep.toml"
         path.write_text(SWEEP.format(stop=args.stop_time, values=values))
         load = os.getloadavg()[0]
-        loop = plain_loop(path, args.engine, args.repeats)
+        loop, loop_steps = plain_loop(path, args.engine, args.repeats)
         (w1, runs1), (w2, runs2) = (on_cluster(n, path, args.engine, args.repeats, tmp) for n in (1, 2))
     n = args.runs
     print(f"{n} runs of {args.stop_time:g} s, paper-ilrci, engine {args.engine}, best of {args.repeats} "
@@ -93,8 +95,10 @@ def main() -> None:
     print(f"  sweep, 2 workers:            {w2:7.2f} s  ({n / w2:.2f} runs/s, {w1 / w2:.2f}x 1 worker)")
     print(f"  a run's own stepping (wall_time_s), mean: {runs1 / n:.3f} s on 1 worker, {runs2 / n:.3f} s on 2; "
           f"workers stepping {runs1 / w1:.0%} / {runs2 / (2 * w2):.0%} of the sweep's time")
-    print(f"  overhead per run over run_scenario:            {1e3 * (w1 - loop) / n:6.1f} ms")
-    print(f"  overhead per run over the master's own stepping: {1e3 * (w1 - runs1) / n:6.1f} ms")
+    print(f"  per run beyond the master's stepping: {1e3 * (w1 - runs1) / n:5.1f} ms in the sweep (1 worker), "
+          f"{1e3 * (loop - loop_steps) / n:5.1f} ms in the plain loop (run_scenario's own set-up)")
+    print(f"  overhead per run of the sweep over run_scenario: {1e3 * ((w1 - runs1) - (loop - loop_steps)) / n:5.1f} ms "
+          f"(the difference; the plain difference of wall times: {1e3 * (w1 - loop) / n:.1f} ms)")
 
 
 if __name__ == "__main__":
