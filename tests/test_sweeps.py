@@ -104,6 +104,37 @@ rc_scale = [0.5, 2.0]
     assert runs[0].values == {"rc_scale": 0.5, "slow.Q0_0": 7.5, "slow.Qk_2": 5.0}
 
 
+def test_every_shipped_sweep_is_valid():
+    from flexrobot.sweeps import shipped_sweeps
+
+    sweeps = {name: load_sweep(name) for name in shipped_sweeps()}
+    assert set(sweeps) == {"fast-lqr-map", "rc-window", "step-size", "model-mismatch"}
+    assert len(plan(sweeps["model-mismatch"])) == 200 and all(s.checks for s in sweeps.values())
+
+
+def test_sweep_checks_count_filter_and_take_statistics():
+    import pandas as pd
+
+    from flexrobot.sweeps.checks import evaluate
+    from flexrobot.sweeps.spec import SweepCheck
+
+    table = pd.DataFrame({"k": [1.0, 2.0, 3.0, 4.0], "completed": [True, True, True, False],
+                          "passed": [True, False, True, False],
+                          "outcome": ["converged", "limit_cycle", "converged", "diverged"],
+                          "e": [0.1, 0.2, 0.3, float("nan")]})
+    checks = [SweepCheck("a", "fraction", where="converged", min=0.5),
+              SweepCheck("b", "count", where="not completed", filter={"k": {"min": 3.0}}, max=0),
+              SweepCheck("c", "quantile", column="e", q=0.5, where="completed", max=0.2),
+              SweepCheck("d", "max", column="e", filter={"k": [1.0, 3.0]}, max=0.3),
+              SweepCheck("e", "max", column="e", max=1.0),
+              SweepCheck("f", "mean", column="e", filter={"k": 9.0}, max=1.0)]
+    results = evaluate(checks, table)
+    assert [(r["status"], r["value"]) for r in results[:4]] == [
+        ("pass", 0.5), ("fail", 1.0), ("pass", 0.2), ("pass", 0.3)]
+    assert results[4]["status"] == "fail" and results[4]["detail"].startswith("1 of 4 runs have no e")
+    assert results[5]["status"] == "fail" and results[5]["detail"] == "no run matches the filter"
+
+
 # ---- bad sweep files: exit 2, one error line each, nothing run -----------------------------------
 
 BAD = {
