@@ -214,7 +214,7 @@ def _info(sweep, engine: str, digest: str, n: int, out: Path) -> dict:
 
 
 def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
-    """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json."""
+    """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json and report.html."""
     import pandas as pd
 
     table = pd.read_csv(out / "runs.csv", engine="python")  # Python's float(): exact round trip
@@ -233,7 +233,10 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
                         "failed": int((~table["completed"].astype(bool)).sum()),
                         "passed": int(table["passed"].sum()),
                         "outcomes": {k: int(outcomes.get(k, 0)) for k in sweep_checks.OUTCOMES}},
-                checks=results, passed=all(r["passed"] for r in results), files=files)
+                checks=results, passed=all(r["passed"] for r in results), files=files + ["report.html"])
     write_json(out / "sweep.json", info)
+    from ..visuals.report import write_sweep_report
+
+    write_sweep_report(out, table, info, [f for f in files if f.endswith(".png")])
     table.attrs.update(info)
     return table

@@ -222,6 +222,9 @@ def test_local_cluster_rows_equal_run_scenario_bit_for_bit(tmp_path):
     assert [c["status"] for c in info["checks"]] == ["pass", "pass"] and info["passed"] is True
     assert info["counts"]["rows"] == 4 and info["counts"]["completed"] == 2 and info["status"] == "done"
     assert (out / "heatmap.png").stat().st_size > 0
+    report = (out / "report.html").read_text()  # the sweep's page: its table and its plots, inline
+    assert report.count("data:image/png;base64,") == sum(f.endswith(".png") for f in info["files"]) > 0
+    assert "report.html" in info["files"] and info["name"] in report
 
 
 # ---- a scheduler and workers started here; one of them killed mid-sweep -----------------------------
