@@ -26,3 +26,19 @@ def test_links_lead_to_files_in_the_repository():
             if not (page.parent / target).exists():
                 missing.append(f"{page.relative_to(ROOT)} -> {target}")
     assert missing == []
+
+
+def test_the_claims_figures_are_one_source():
+    """The README and docs/reproduction.md show every claim figure as docs/claims.json has it,
+    and between them they show every figure there (bench/claims.py measures and writes them)."""
+    import json
+
+    claims = json.loads((ROOT / "docs" / "claims.json").read_text())
+    shown = {}
+    for page in (ROOT / "README.md", ROOT / "docs" / "reproduction.md"):
+        for key, text in re.findall(r"<!-- claim:([\w-]+) -->(.*?)<!-- /claim -->", page.read_text(), re.S):
+            assert key in claims, f"{page.name}: unknown claim {key}"
+            assert text == claims[key]["text"], f"{page.name}: {key} shows {text!r}, measured {claims[key]['text']!r}"
+            shown.setdefault(key, set()).add(page.name)
+    assert set(shown) == set(claims)
+    assert all(pages == {"README.md", "reproduction.md"} for pages in shown.values()), shown
