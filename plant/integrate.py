@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .model import N_X, _derivative
+from .model import N_X, _derivative, _workspace
 from .params import DEFAULT_PARAMS, PlantParams
 
 METHODS = ("dopri5", "rk4")
@@ -52,17 +52,18 @@ def _rk4(x, u, p, G, h, n):
     k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
     y = x.copy()
     tmp = np.empty(N_X)
+    ws = _workspace()
     for _ in range(n):
-        _derivative(y, u, p, G, k1)
+        _derivative(y, u, p, G, k1, ws)
         for i in range(N_X):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        _derivative(tmp, u, p, G, k2)
+        _derivative(tmp, u, p, G, k2, ws)
         for i in range(N_X):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        _derivative(tmp, u, p, G, k3)
+        _derivative(tmp, u, p, G, k3, ws)
         for i in range(N_X):
             tmp[i] = y[i] + dt * k3[i]
-        _derivative(tmp, u, p, G, k4)
+        _derivative(tmp, u, p, G, k4, ws)
         for i in range(N_X):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         for i in range(N_X):
@@ -81,10 +82,11 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
     y = x.copy()
     tmp = np.empty(N_X)
     ynew = np.empty(N_X)
+    ws = _workspace()
     t = 0.0
     steps = 0
     dt = min(dt, h)
-    _derivative(y, u, p, G, K[0])
+    _derivative(y, u, p, G, K[0], ws)
     for _ in range(max_steps):
         last = t + dt >= h * (1.0 - 1e-12)
         if last:
@@ -95,7 +97,7 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
                 for j in range(s):
                     acc += dt * A[s, j] * K[j, i]
                 tmp[i] = acc
-            _derivative(tmp, u, p, G, K[s])
+            _derivative(tmp, u, p, G, K[s], ws)
         err = 0.0
         for i in range(N_X):
             acc = y[i]

@@ -57,6 +57,31 @@ INITIAL_STATE = np.array([0.0, 1.9, 0.7, 0.5, 0, 0, 0, 0, 0.7, 0.5] + [0.0] * 10
 
 
 # ---- compiled kernels --------------------------------------------------------------------------
+#
+# The right-hand side allocates nothing: it works in the arrays of _workspace(), which the caller
+# allocates once per integration step (or once per call of the plain interface). Its parts are
+# inlined into it (inline="always"), which saves the calls' overhead at this size.
+#
+# Structure of J = dc/dq (and of dJ/dt, which has the same zeros): column k is zero outside the
+# rows of the coefficients _J_FIRST[k] <= n < _J_END[k] (rows 2n, 2n+1). Coefficient c_n = s u(th),
+# u a unit vector, depends on its own coordinate s (q_b for the base offsets c_0 and c_4, delta_ij
+# for the mode shapes c_2, c_3, c_6, c_7) and on the angles of its direction (q_0 for all,
+# q_1 for all but c_0, q_2 for link 2's c_5, c_6, c_7). tests/test_plant.py checks it.
+_J_FIRST = (0, 0, 1, 5, 2, 3, 6, 7)
+_J_END = (5, 8, 8, 8, 3, 4, 7, 8)
+# The products J^T (G (x) I_2) J below skip the rows outside these ranges; within them they add
+# the same terms in the same order as the dense sums (a skipped term is an exact zero), so they
+# give the same numbers, bit for bit.
+
+
+@njit(cache=True)
+def _workspace():
+    """The work arrays of the right-hand side: y = c(q) (16), J = dc/dq (16x8), dJ/dt (16x8),
+    (G (x) I_2) J (16x8), a = (dJ/dt) dq (16), D (8x8), h (8), r (8: the right-hand side of
+    eq. 9, then ddq_bojd) and L (8x8: the Cholesky factor of D)."""
+    return (np.empty(16), np.empty((16, 8)), np.empty((16, 8)), np.empty((16, 8)), np.empty(16),
+            np.empty((8, 8)), np.empty(8), np.empty(8), np.empty((8, 8)))
+
 
 @njit(cache=True)
 def _term(y, J, Jd, n, s, ds, s_col, ux, uy, n_ang, om):
@@ -82,12 +107,13 @@ def _term(y, J, Jd, n, s, ds, s_col, ux, uy, n_ang, om):
         Jd[r + 1, k] += ds * py - s * om * uy
 
 
-@njit(cache=True)
-def _kinematics(x, p):
-    """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8)."""
-    y = np.zeros(16)
-    J = np.zeros((16, 8))
-    Jd = np.zeros((16, 8))
+@njit(cache=True, inline="always")
+def _kinematics(x, p, y, J, Jd):
+    """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8), written into
+    y, J, Jd."""
+    y[:] = 0.0
+    J[:, :] = 0.0
+    Jd[:, :] = 0.0
     v = x[N_Q:]
     th0 = x[1]
     th1 = th0 + x[2]
@@ -110,69 +136,81 @@ def _kinematics(x, p):
     _term(y, J, Jd, 5, 1.0, 0.0, -1, c2, s2, 3, om2)
     _term(y, J, Jd, 6, x[6], v[6], 6, -s2, c2, 3, om2)
     _term(y, J, Jd, 7, x[7], v[7], 7, -s2, c2, 3, om2)
-    return y, J, Jd
 
 
-@njit(cache=True)
-def _gram_times(G, A):
-    """(G (x) I_2) A for A with 16 rows."""
-    out = np.zeros(A.shape)
-    for n in range(8):
-        for m in range(8):
-            g = G[n, m]
-            if g != 0.0:
-                for c in range(2):
-                    for k in range(A.shape[1]):
-                        out[2 * n + c, k] += g * A[2 * m + c, k]
-    return out
+@njit(cache=True, inline="always")
+def _gram_times(G, J, GJ):
+    """GJ = (G (x) I_2) J (16x8) for J with the structure of dc/dq."""
+    for k in range(8):
+        for n in range(8):
+            s0 = 0.0
+            s1 = 0.0
+            for m in range(_J_FIRST[k], _J_END[k]):
+                g = G[n, m]
+                s0 += g * J[2 * m, k]
+                s1 += g * J[2 * m + 1, k]
+            GJ[2 * n, k] = s0
+            GJ[2 * n + 1, k] = s1
+
+
+@njit(cache=True, inline="always")
+def _mass_and_h_into(x, p, G, ws):
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into the workspace ws
+    (with c, J, dJ/dt, (G (x) I_2) J and (dJ/dt) dq on the way)."""
+    y, J, Jd, GJ, a, D, h, _, _ = ws
+    _kinematics(x, p, y, J, Jd)
+    _gram_times(G, J, GJ)
+    v = x[N_Q:N_Q + 8]
+    for r in range(16):  # convective acceleration (dJ/dt) dq of the coefficients c
+        s = 0.0
+        for k in range(8):
+            s += Jd[r, k] * v[k]
+        a[r] = s
+    # h = (G (x) I_2 J)^T a and D = J^T (G (x) I_2) J, rows of D whole (the inner loops run over
+    # contiguous memory), then the upper triangle mirrored. Explicit loops: numba's matmul calls
+    # BLAS, whose overhead dominates at this size.
+    h[:] = 0.0
+    for r in range(16):
+        for i in range(8):
+            h[i] += GJ[r, i] * a[r]
+    for i in range(8):
+        D[i, :] = 0.0
+        for r in range(2 * _J_FIRST[i], 2 * _J_END[i]):
+            for k in range(8):
+                D[i, k] += J[r, i] * GJ[r, k]
+    for i in range(8):
+        for k in range(i + 1, 8):
+            D[k, i] = D[i, k]
+    D[1, 1] += p[P_J0]
 
 
 @njit(cache=True)
 def _mass_and_h(x, p, G):
-    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9."""
-    y, J, Jd = _kinematics(x, p)
-    GJ = _gram_times(G, J)
-    v = x[N_Q:N_Q + 8]
-    a = np.zeros(16)  # convective acceleration (dJ/dt) dq of the coefficients c
-    for r in range(16):
-        for k in range(8):
-            a[r] += Jd[r, k] * v[k]
-    # Explicit loops: numba's matmul calls BLAS, whose overhead dominates at this size.
-    D = np.zeros((8, 8))
-    h = np.zeros(8)
-    for i in range(8):
-        for r in range(16):
-            h[i] += GJ[r, i] * a[r]
-        for k in range(i, 8):
-            s = 0.0
-            for r in range(16):
-                s += J[r, i] * GJ[r, k]
-            D[i, k] = s
-            D[k, i] = s
-    D[1, 1] += p[P_J0]
-    return D, h
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
+    ws = _workspace()
+    _mass_and_h_into(x, p, G, ws)
+    return ws[5], ws[6]
 
 
-@njit(cache=True)
-def _cholesky_solve(A, b):
-    """Solve A z = b for symmetric positive definite A (small, dense, in place of LAPACK)."""
-    n = b.shape[0]
-    L = np.zeros((n, n))
+@njit(cache=True, inline="always")
+def _cholesky_solve_into(A, z, L):
+    """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
+    (in place of LAPACK); L (8x8) receives the Cholesky factor. A pivot that is not positive makes
+    z all NaN."""
+    n = 8
     for j in range(n):
         d = A[j, j]
         for k in range(j):
             d -= L[j, k] * L[j, k]
         if not d > 0.0:
-            z = np.empty(n)
             z[:] = np.nan
-            return z
+            return
         L[j, j] = np.sqrt(d)
         for i in range(j + 1, n):
             t = A[i, j]
             for k in range(j):
                 t -= L[i, k] * L[j, k]
             L[i, j] = t / L[j, j]
-    z = b.copy()
     for i in range(n):
         for k in range(i):
             z[i] -= L[i, k] * z[k]
@@ -181,30 +219,78 @@ def _cholesky_solve(A, b):
         for k in range(i + 1, n):
             z[i] -= L[k, i] * z[k]
         z[i] /= L[i, i]
+
+
+@njit(cache=True)
+def _cholesky_solve(A, b):
+    """Solve A z = b for the symmetric positive definite 8x8 A; returns z (NaN if A is not)."""
+    z = b.copy()
+    _cholesky_solve_into(A, z, np.empty((8, 8)))
     return z
 
 
 @njit(cache=True)
-def _derivative(x, u, p, G, dx):
-    """dx = f(x, u) (eqs. 9, 11, 12) written into dx."""
-    D, h = _mass_and_h(x, p, G)
+def _derivative(x, u, p, G, dx, ws):
+    """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
+    _mass_and_h_into(x, p, G, ws)
+    _, _, _, _, _, D, h, r, L = ws
     sigma1 = x[8] - x[2]
     sigma2 = x[9] - x[3]
     tau1 = p[P_KM] * sigma1
     tau2 = p[P_KM + 1] * sigma2
-    rhs = np.empty(8)
-    rhs[0] = -p[P_KB] * x[0]
-    rhs[1] = u[0]
-    rhs[2] = tau1
-    rhs[3] = tau2
+    r[0] = -p[P_KB] * x[0] - h[0]
+    r[1] = u[0] - h[1]
+    r[2] = tau1 - h[2]
+    r[3] = tau2 - h[3]
     for j in range(4):
-        rhs[4 + j] = -p[P_KD + j] * x[4 + j]
-    rhs -= h
-    dd = _cholesky_solve(D, rhs)
+        r[4 + j] = -p[P_KD + j] * x[4 + j] - h[4 + j]
+    _cholesky_solve_into(D, r, L)
     dx[:N_Q] = x[N_Q:]
-    dx[N_Q:N_Q + 8] = dd
+    dx[N_Q:N_Q + 8] = r
     dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]
     dx[N_Q + 9] = (u[2] - tau2) / p[P_JM + 1]
+
+
+@njit(cache=True)
+def _state_derivative(x, u, p, G):
+    """dx = f(x, u) as a new array."""
+    dx = np.empty(N_X)
+    _derivative(x, u, p, G, dx, _workspace())
+    return dx
+
+
+@njit(cache=True)
+def _outputs(x, p, G, out):
+    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs.
+
+    T = 1/2 dc^T (G (x) I_2) dc + 1/2 J_0 dq_0^2 + 1/2 sum J_mi dq_mi^2 with dc = J dq (eq. 6,
+    the kinetic energy that D encodes, without forming D).
+    """
+    y, J, Jd, dc = np.empty(16), np.empty((16, 8)), np.empty((16, 8)), np.empty(16)
+    _kinematics(x, p, y, J, Jd)
+    v = x[N_Q:]
+    for r in range(16):
+        s = 0.0
+        for k in range(8):
+            s += J[r, k] * v[k]
+        dc[r] = s
+    T = 0.0
+    for n in range(8):
+        for m in range(8):
+            T += G[n, m] * (dc[2 * n] * dc[2 * m] + dc[2 * n + 1] * dc[2 * m + 1])
+    T = 0.5 * (T + p[P_J0] * v[1] ** 2 + p[P_JM] * v[8] ** 2 + p[P_JM + 1] * v[9] ** 2)
+    s1, s2 = x[8] - x[2], x[9] - x[3]
+    V = 0.5 * (p[P_KB] * x[0] ** 2 + p[P_KM] * s1**2 + p[P_KM + 1] * s2**2)
+    for j in range(4):
+        V += 0.5 * p[P_KD + j] * x[4 + j] ** 2
+    rx, ry = 0.0, 0.0
+    for n in range(8):
+        rx -= p[P_W + n] * y[2 * n] / p[P_M]
+        ry -= p[P_W + n] * y[2 * n + 1] / p[P_M]
+    out[0], out[1] = s1, s2
+    out[2] = rx + y[8] + p[P_L2] * y[10]
+    out[3] = ry + y[9] + p[P_L2] * y[11]
+    out[4] = T + V
 
 
 # ---- plain interface ---------------------------------------------------------------------------
@@ -231,9 +317,8 @@ def state_derivative(t, x, u, params: PlantParams | None = None) -> np.ndarray:
     x (20,) as in the module docstring, u = [tau_0, tau_m1, tau_m2] (N.m); returns dx (20,).
     """
     P = _params(params)
-    dx = np.empty(N_X)
-    _derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), P.packed, P.gram, dx)
-    return dx
+    return _state_derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), P.packed,
+                             P.gram)
 
 
 def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -243,6 +328,13 @@ def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
     x[1:4], x[8:10] = q, np.asarray(q, dtype=float)[1:]
     x[N_Q + 1:N_Q + 4], x[N_Q + 8:] = dq, np.asarray(dq, dtype=float)[1:]
     return x
+
+
+def _coefficients(x: np.ndarray, P: PlantParams):
+    """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,)."""
+    y, J, Jd = np.empty(16), np.empty((16, 8)), np.empty((16, 8))
+    _kinematics(x, P.packed, y, J, Jd)
+    return y, J, Jd
 
 
 def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
@@ -264,8 +356,10 @@ def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     """H(q_bojd, dq_bojd) (8x8) of eq. 10, h = H dq_bojd, with dD/dt - 2H skew-symmetric."""
     P = _params(params)
     x = _state(x)
-    _, J, Jd = _kinematics(x, P.packed)
-    return (_gram_times(P.gram, J)).T @ Jd
+    _, J, Jd = _coefficients(x, P)
+    GJ = np.empty((16, 8))
+    _gram_times(P.gram, J, GJ)
+    return GJ.T @ Jd
 
 
 def kinetic_energy(x, params: PlantParams | None = None) -> float:
@@ -300,7 +394,7 @@ def angular_momentum(x, params: PlantParams | None = None) -> float:
     """
     P = _params(params)
     x = _state(x)
-    y, J, _ = _kinematics(x, P.packed)
+    y, J, _ = _coefficients(x, P)
     c = y.reshape(8, 2)
     dc = (J @ x[N_Q:N_Q + 8]).reshape(8, 2)
     cross = np.outer(c[:, 0], dc[:, 1]) - np.outer(c[:, 1], dc[:, 0])
@@ -310,14 +404,14 @@ def angular_momentum(x, params: PlantParams | None = None) -> float:
 def base_position(x, params: PlantParams | None = None) -> np.ndarray:
     """r_0 (m), the base centre of mass, with the system centre of mass at the origin (eq. 3)."""
     P = _params(params)
-    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    y = _coefficients(_state(x), P)[0].reshape(8, 2)
     return -(P.moments @ y) / P.m
 
 
 def joint_positions(x, params: PlantParams | None = None) -> np.ndarray:
     """[O_1, O_2] (2x2, m): the joints in the inertial frame (centre of mass at the origin)."""
     P = _params(params)
-    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    y = _coefficients(_state(x), P)[0].reshape(8, 2)
     r0 = -(P.moments @ y) / P.m
     return np.array([r0 + y[0], r0 + y[4]])
 
@@ -325,7 +419,7 @@ def joint_positions(x, params: PlantParams | None = None) -> np.ndarray:
 def end_effector_position(x, params: PlantParams | None = None) -> np.ndarray:
     """[x_e, y_e] (m): the tip of link 2, p_2(l_2) = r_0 + c_4 + l_2 e_2 (v_2(l_2) = 0)."""
     P = _params(params)
-    y = _kinematics(_state(x), P.packed)[0].reshape(8, 2)
+    y = _coefficients(_state(x), P)[0].reshape(8, 2)
     r0 = -(P.moments @ y) / P.m
     return r0 + y[4] + P.l_2 * y[5]
 
@@ -347,30 +441,4 @@ def joint_torque(x, params: PlantParams | None = None) -> np.ndarray:
     P = _params(params)
     x = _state(x)
     return P.K_m * (x[8:10] - x[2:4])
-
-
-
-@njit(cache=True)
-def _outputs(x, p, G, out):
-    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs."""
-    D, _ = _mass_and_h(x, p, G)
-    y, _, _ = _kinematics(x, p)
-    v = x[N_Q:]
-    T = 0.0
-    for i in range(8):
-        for k in range(8):
-            T += 0.5 * v[i] * D[i, k] * v[k]
-    T += 0.5 * (p[P_JM] * v[8] ** 2 + p[P_JM + 1] * v[9] ** 2)
-    s1, s2 = x[8] - x[2], x[9] - x[3]
-    V = 0.5 * (p[P_KB] * x[0] ** 2 + p[P_KM] * s1**2 + p[P_KM + 1] * s2**2)
-    for j in range(4):
-        V += 0.5 * p[P_KD + j] * x[4 + j] ** 2
-    rx, ry = 0.0, 0.0
-    for n in range(8):
-        rx -= p[P_W + n] * y[2 * n] / p[P_M]
-        ry -= p[P_W + n] * y[2 * n + 1] / p[P_M]
-    out[0], out[1] = s1, s2
-    out[2] = rx + y[8] + p[P_L2] * y[10]
-    out[3] = ry + y[9] + p[P_L2] * y[11]
-    out[4] = T + V
 

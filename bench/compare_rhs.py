@@ -1,0 +1,94 @@
+"""Compare the plant's model functions with those of another git revision, bit for bit.
+
+    python bench/compare_rhs.py REV [--states N]
+
+Loads ``plant/model.py`` and ``plant/params.py`` of revision REV (a commit, branch or tag of this
+repository) as a separate package and evaluates both versions on N random states and inputs (the
+distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``,
+``mass_matrix``, ``coriolis_vector`` and the plant unit's derived outputs ``_outputs``. Prints,
+for each, the number of states where they differ and the largest difference in units in the
+last place (ulp) of the larger value. A change of the right-hand side that is meant to keep the
+arithmetic prints 0 differences for the first three.
+"""
+
+import argparse
+import importlib
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import flexrobot.plant as plant
+from flexrobot.plant import model
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def load_revision(rev: str, where: Path):
+    """plant/model.py and plant/params.py of rev as the package ``plant_<rev>`` in where."""
+    name = "plant_" + "".join(c if c.isalnum() else "_" for c in rev)
+    pkg = where / name
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    for f in ("model.py", "params.py"):
+        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:plant/{f}"], check=True,
+                              capture_output=True, text=True).stdout
+        (pkg / f).write_text(text)
+    sys.path.insert(0, str(where))
+    return importlib.import_module(name + ".model")
+
+
+def random_input(rng):
+    x = np.zeros(model.N_X)
+    x[0] = rng.normal(0, 0.02)
+    x[1:4] = rng.uniform(-np.pi, np.pi, 3)
+    x[4:8] = rng.normal(0, [0.02, 0.005, 0.02, 0.005])
+    x[8:10] = x[2:4] + rng.normal(0, 0.05, 2)
+    x[10:] = rng.normal(0, 0.5, 10) * rng.uniform(0, 3)
+    x[[10, 14, 15, 16, 17]] *= 0.1
+    return x, rng.normal(0, 5, 3)
+
+
+def ulps(a, b) -> float:
+    scale = np.spacing(np.maximum(np.abs(a), np.abs(b)))
+    return float(np.max(np.abs(a - b) / np.where(scale > 0, scale, 1.0)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("rev", help="git revision to compare with, e.g. main or a commit")
+    ap.add_argument("--states", type=int, default=2000, help="number of random states")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        old = load_revision(args.rev, Path(tmp))
+        P_old = old.DEFAULT_PARAMS
+        P = plant.DEFAULT_PARAMS
+        p_old, G_old = P_old.packed, P_old.gram
+        assert np.array_equal(p_old, P.packed) and np.array_equal(G_old, P.gram)
+        rng = np.random.default_rng(20200101)
+        out_new, out_old = np.empty(5), np.empty(5)
+        stats = {name: [0, 0.0] for name in ("state_derivative", "mass_matrix", "coriolis_vector",
+                                             "_outputs")}
+        for _ in range(args.states):
+            x, u = random_input(rng)
+            model._outputs(x, P.packed, P.gram, out_new)
+            old._outputs(x, p_old, G_old, out_old)
+            pairs = {
+                "state_derivative": (plant.state_derivative(0.0, x, u), old.state_derivative(0.0, x, u, P_old)),
+                "mass_matrix": (plant.mass_matrix(x), old.mass_matrix(x, P_old)),
+                "coriolis_vector": (plant.coriolis_vector(x), old.coriolis_vector(x, P_old)),
+                "_outputs": (out_new, out_old),
+            }
+            for name, (a, b) in pairs.items():
+                if not np.array_equal(a, b):
+                    stats[name][0] += 1
+                    stats[name][1] = max(stats[name][1], ulps(a, b))
+    print(f"this tree against {args.rev}, {args.states} random states:")
+    for name, (n, worst) in stats.items():
+        print(f"   {name:17s} differs at {n:5d} states, by at most {worst:g} ulp")
+
+
+if __name__ == "__main__":
+    main()
