@@ -1,24 +1,51 @@
-"""Plant benchmark (run by hand, not in CI): cost of state_derivative and of each integrator.
+"""Plant benchmark (run by hand; tests/test_plant.py runs it with --quick so that it keeps working).
 
-    python bench/bench_plant.py
+    python bench/bench_plant.py [--quick]
 
-Prints microseconds per state_derivative call from Python, and for each integrator the wall
-seconds per simulated second, the paper's 20 s open-loop horizon at a 1 ms communication step,
-and the error against a tight reference over 5 s (free vibration from the paper's pose with an
-initial deformation, as in tests/test_plant.py).
+Prints where the plant's time goes, part by part, so that a change can be judged by them:
+
+1. the right-hand side ``state_derivative``: per call from Python, and inside the compiled kernel
+   (a compiled loop over the work-array kernel ``_derivative``), and the plant unit's derived
+   outputs (``_outputs``: sigma, end effector, E_total);
+2. one 1 ms macro step of each integrator, on the free vibration below: right-hand-side
+   evaluations per step, microseconds inside the kernel (a compiled loop over macro steps), from
+   Python (``Integrator.advance``) and as the plant unit's ``do_step`` (inputs, step, outputs);
+3. the paper's 20 s open-loop horizon at a 1 ms communication step (``simulate``), and the error
+   against a tight reference over 5 s (max coordinate error, rad and m) with the relative energy
+   drift: the numbers of the table in docs/plant.md.
+
+The free vibration: the paper's pose with an initial deformation and velocity, no input, as in
+tests/test_plant.py. Wall times are the best of several repeats (the machine is shared).
+``--quick`` runs every part once on short horizons (numbers not meant to be read).
 """
 
+import argparse
 import time
 
 import numpy as np
+from numba import njit
 
 import flexrobot.plant as plant
+from flexrobot.plant import integrate, model
+from flexrobot.plant.plantunit import PlantUnit
 
 X0 = plant.INITIAL_STATE.copy()
 X0[[0, 4, 5, 6, 7, 8, 9]] += [0.01, 0.01, 0.002, 0.005, 0.001, 0.05, -0.05]
 X0[10:14] = [0.02, 0.1, -0.2, 0.3]
 U = np.zeros(3)
 H = 1e-3
+P = plant.DEFAULT_PARAMS
+
+#: (label, Integrator settings): the methods of docs/plant.md
+METHODS = [
+    ("rk6, one step per 1 ms (default)", dict(method="rk6")),
+    ("dopri5, rtol 1e-9, atol 1e-12", dict(method="dopri5")),
+    ("dopri5, rtol 1e-7, atol 1e-10", dict(method="dopri5", rtol=1e-7, atol=1e-10)),
+    ("rk4, substep <= 0.25 ms", dict(method="rk4")),
+    ("rk4, substep <= 0.5 ms", dict(method="rk4", max_substep=5e-4)),
+    ("rk4, one step per 1 ms", dict(method="rk4", max_substep=1e-3)),
+]
+TIGHT = dict(method="dopri5", rtol=1e-12, atol=1e-15)
 
 
 def best_of(n_repeat, fn):
@@ -30,29 +57,130 @@ def best_of(n_repeat, fn):
     return min(times)
 
 
-def main():
-    plant.state_derivative(0.0, X0, U)  # compile / load the cache
-    n = 100_000
-    wall = best_of(5, lambda: [plant.state_derivative(0.0, X0, U) for _ in range(n)])
-    print(f"state_derivative: {wall / n * 1e6:.2f} us per call (best of 5 x {n})")
+@njit(cache=True)
+def _rhs_loop(x, u, p, G, n):
+    """n right-hand sides inside compiled code (the state nudged so nothing is hoisted)."""
+    dx = np.empty(model.N_X)
+    ws = model._workspace()
+    y = x.copy()
+    for _ in range(n):
+        model._derivative(y, u, p, G, dx, ws)
+        y[model.N_Q + 1] += 1e-12 * dx[0]
+    return dx
 
-    tight = plant.Integrator(method="dopri5", rtol=1e-12, atol=1e-15)
-    ref = plant.simulate(X0, U, 5.0, H, tight)
+
+@njit(cache=True)
+def _outputs_loop(x, p, G, n):
+    out = np.empty(5)
+    y = x.copy()
+    for _ in range(n):
+        model._outputs(y, p, G, out)
+        y[model.N_Q + 1] += 1e-12 * out[4]
+    return out
+
+
+@njit(cache=True)
+def _fixed_loop(rk6, x, u, p, G, h, substeps, n):
+    """n macro steps of h with rk6 (or rk4) inside compiled code; returns the last state."""
+    for _ in range(n):
+        if rk6:
+            x, _ = integrate._rk6(x, u, p, G, h, substeps)
+        else:
+            x, _ = integrate._rk4(x, u, p, G, h, substeps)
+    return x
+
+
+@njit(cache=True)
+def _dopri5_loop(x, u, p, G, h, rtol, atol, n, A, B, E):
+    """n macro steps of h with dopri5 inside compiled code; returns (state, RHS evaluations)."""
+    dt = 1e-4
+    evaluations = 0
+    for _ in range(n):
+        x, dt, e, _ = integrate._dopri5(x, u, p, G, h, rtol, atol, dt, 100_000, A, B, E)
+        evaluations += e
+    return x, evaluations
+
+
+def kernel_macro_step(settings, n, repeat):
+    """(us per macro step inside compiled code, RHS evaluations per macro step) over n steps."""
+    integ = plant.Integrator(**settings)
+    p, G = P.packed, P.gram
+    if integ.method == "dopri5":
+        args = (X0, U, p, G, H, integ.rtol, integ.atol, n, integrate._A, integrate._B, integrate._E)
+        _dopri5_loop(*args[:7], 1, *args[8:])
+        wall = best_of(repeat, lambda: _dopri5_loop(*args))
+        return wall / n * 1e6, _dopri5_loop(*args)[1] / n
+    rk6 = integ.method == "rk6"
+    substeps = integrate._substeps(H, integ.rk6_max_substep if rk6 else integ.max_substep)
+    _fixed_loop(rk6, X0, U, p, G, H, substeps, 1)
+    wall = best_of(repeat, lambda: _fixed_loop(rk6, X0, U, p, G, H, substeps, n))
+    return wall / n * 1e6, (7 if rk6 else 4) * substeps
+
+
+def python_macro_step(settings, n, repeat):
+    """us per Integrator.advance call and per PlantUnit.do_step, over n macro steps."""
+    def advance():
+        integ, x = plant.Integrator(**settings), X0
+        for _ in range(n):
+            x = integ.advance(x, U, H)
+
+    def do_step():
+        unit = PlantUnit(integrator=settings["method"],
+                         **{k: v for k, v in settings.items() if k != "method"},
+                         **{name + "_start": float(v) for name, v in zip(plant.STATE_NAMES, X0)})
+        unit.initialize(0.0)
+        for k in range(n):
+            unit.do_step(k * H, H)
+
+    advance()
+    do_step()
+    return best_of(repeat, advance) / n * 1e6, best_of(repeat, do_step) / n * 1e6
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="every part once, short horizons")
+    args = ap.parse_args(argv)
+    repeat = 1 if args.quick else 10
+    n_calls = 1_000 if args.quick else 100_000
+    n_steps = 50 if args.quick else 2_000
+    horizon, t_err = (0.05, 0.05) if args.quick else (20.0, 5.0)
+
+    print("1. right-hand side and derived outputs")
+    plant.state_derivative(0.0, X0, U)
+    wall = best_of(repeat, lambda: [plant.state_derivative(0.0, X0, U) for _ in range(n_calls)])
+    _rhs_loop(X0, U, P.packed, P.gram, 1)
+    kernel = best_of(repeat, lambda: _rhs_loop(X0, U, P.packed, P.gram, n_calls))
+    print(f"   state_derivative: {wall / n_calls * 1e6:6.2f} us per call from Python, "
+          f"{kernel / n_calls * 1e6:6.3f} us in the kernel")
+    out = np.empty(5)
+    model._outputs(X0, P.packed, P.gram, out)
+    wall = best_of(repeat, lambda: [model._outputs(X0, P.packed, P.gram, out) for _ in range(n_calls)])
+    _outputs_loop(X0, P.packed, P.gram, 1)
+    kernel = best_of(repeat, lambda: _outputs_loop(X0, P.packed, P.gram, n_calls))
+    print(f"   _outputs:         {wall / n_calls * 1e6:6.2f} us per call from Python, "
+          f"{kernel / n_calls * 1e6:6.3f} us in the kernel")
+
+    print(f"\n2. one 1 ms macro step (free vibration, {n_steps} steps)")
+    print(f"   {'integrator':34s} {'RHS/step':>8s} {'kernel us':>10s} {'advance us':>11s} "
+          f"{'do_step us':>11s}")
+    for label, settings in METHODS:
+        k_us, evaluations = kernel_macro_step(settings, n_steps, repeat)
+        a_us, s_us = python_macro_step(settings, n_steps, repeat)
+        print(f"   {label:34s} {evaluations:8.1f} {k_us:10.2f} {a_us:11.2f} {s_us:11.2f}")
+
+    print(f"\n3. the {horizon:g} s horizon (simulate) and the error over {t_err:g} s against dopri5 "
+          f"rtol 1e-12")
+    ref = plant.simulate(X0, U, t_err, H, plant.Integrator(**TIGHT))
     E0 = plant.total_energy(X0)
-    print(f"{'integrator':34s} {'s wall / s sim':>15s} {'20 s horizon':>13s} {'max |dq| 5 s':>13s} {'|dE|/E 5 s':>11s}")
-    for label, settings in [
-        ("dopri5 rtol=1e-9 (default)", dict(method="dopri5")),
-        ("dopri5 rtol=1e-7", dict(method="dopri5", rtol=1e-7, atol=1e-10)),
-        ("rk4 substep 0.25 ms (fast)", dict(method="rk4")),
-        ("rk4 substep 0.5 ms", dict(method="rk4", max_substep=5e-4)),
-        ("rk4 substep 1 ms", dict(method="rk4", max_substep=1e-3)),
-    ]:
-        plant.simulate(X0, U, 0.01, H, plant.Integrator(**settings))
-        wall20 = best_of(3, lambda: plant.simulate(X0, U, 20.0, H, plant.Integrator(**settings)))
-        X = plant.simulate(X0, U, 5.0, H, plant.Integrator(**settings))
+    print(f"   {'integrator':34s} {'horizon wall':>12s} {'max |dq|':>9s} {'|dE|/E':>9s}")
+    for label, settings in METHODS:
+        wall = best_of(min(repeat, 3),
+                       lambda: plant.simulate(X0, U, horizon, H, plant.Integrator(**settings)))
+        X = plant.simulate(X0, U, t_err, H, plant.Integrator(**settings))
         err = np.abs(X[:, :10] - ref[:, :10]).max()
         dE = max(abs(plant.total_energy(x) - E0) for x in X) / E0
-        print(f"{label:34s} {wall20 / 20:15.4f} {wall20:12.3f}s {err:13.2e} {dE:11.2e}")
+        print(f"   {label:34s} {wall:11.3f}s {err:9.1e} {dE:9.1e}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Compare the plant's model functions with those of another git revision, bit for bit.
 
-    python bench/compare_rhs.py REV [--states N]
+    python bench/compare_rhs.py REV [--states N] [--time]
 
 Loads ``plant/model.py`` and ``plant/params.py`` of revision REV (a commit, branch or tag of this
 repository) as a separate package and evaluates both versions on N random states and inputs (the
@@ -8,7 +8,9 @@ distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_deri
 ``mass_matrix``, ``coriolis_vector`` and the plant unit's derived outputs ``_outputs``. Prints,
 for each, the number of states where they differ and the largest difference in units in the
 last place (ulp) of the larger value. A change of the right-hand side that is meant to keep the
-arithmetic prints 0 differences for the first three.
+arithmetic prints 0 differences for the first three. With ``--time``, also the cost of one
+right-hand side in both versions, inside compiled code and as state_derivative from Python (best
+of 20 loops of 20 000 calls).
 """
 
 import argparse
@@ -18,7 +20,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+import time
+
 import numpy as np
+from numba import njit
 
 import flexrobot.plant as plant
 from flexrobot.plant import model
@@ -56,10 +61,59 @@ def ulps(a, b) -> float:
     return float(np.max(np.abs(a - b) / np.where(scale > 0, scale, 1.0)))
 
 
+def _kernel_loop(mod):
+    """A compiled loop of n right-hand sides of the model module mod (its _derivative takes a
+    workspace where it has one)."""
+    derivative = mod._derivative
+    if hasattr(mod, "_workspace"):
+        workspace = mod._workspace
+
+        @njit
+        def loop(x, u, p, G, n):
+            dx, ws, y = np.empty(x.size), workspace(), x.copy()
+            for _ in range(n):
+                derivative(y, u, p, G, dx, ws)
+                y[11] += 1e-12 * dx[0]  # the next state depends on this one: nothing is hoisted
+            return dx
+    else:
+        @njit
+        def loop(x, u, p, G, n):
+            dx, y = np.empty(x.size), x.copy()
+            for _ in range(n):
+                derivative(y, u, p, G, dx)
+                y[11] += 1e-12 * dx[0]
+            return dx
+    return loop
+
+
+def _best_of_20(fn, n) -> float:
+    """Microseconds per call of fn(n) (n calls), best of 20."""
+    fn(1)
+    best = float("inf")
+    for _ in range(20):
+        t = time.perf_counter()
+        fn(n)
+        best = min(best, time.perf_counter() - t)
+    return best / n * 1e6
+
+
+def costs(mod, x, u, P) -> tuple[float, float]:
+    """Microseconds per right-hand side inside compiled code and from Python."""
+    loop = _kernel_loop(mod)
+
+    def from_python(n):
+        for _ in range(n):
+            mod.state_derivative(0.0, x, u, P)
+
+    return (_best_of_20(lambda n: loop(x, u, P.packed, P.gram, n), 20_000),
+            _best_of_20(from_python, 20_000))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("rev", help="git revision to compare with, e.g. main or a commit")
     ap.add_argument("--states", type=int, default=2000, help="number of random states")
+    ap.add_argument("--time", action="store_true", help="also the kernels' cost per call")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         old = load_revision(args.rev, Path(tmp))
@@ -85,9 +139,15 @@ def main(argv=None):
                 if not np.array_equal(a, b):
                     stats[name][0] += 1
                     stats[name][1] = max(stats[name][1], ulps(a, b))
-    print(f"this tree against {args.rev}, {args.states} random states:")
-    for name, (n, worst) in stats.items():
-        print(f"   {name:17s} differs at {n:5d} states, by at most {worst:g} ulp")
+        print(f"this tree against {args.rev}, {args.states} random states:")
+        for name, (n, worst) in stats.items():
+            print(f"   {name:17s} differs at {n:5d} states, by at most {worst:g} ulp")
+        if args.time:
+            x, u = random_input(rng)
+            print("one right-hand side, us per call:   in the kernel   from Python")
+            for label, mod, params in (("this tree", model, P), (args.rev, old, P_old)):
+                kernel, python = costs(mod, x, u, params)
+                print(f"   {label:30s} {kernel:10.3f} {python:13.2f}")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,19 @@
 """Integration of the plant over one communication step with the input held (zero-order hold).
 
-Two methods, both compiled, one call per communication step:
+Three methods, all compiled, one call per communication step:
 
-``"dopri5"`` (default, accurate)
+``"rk6"`` (default)
+    A sixth-order explicit Runge-Kutta formula with fixed steps, the communication step split into
+    ``ceil(h / rk6_max_substep)`` equal substeps (default: one step per millisecond). Over a
+    communication step the plant is not stiff: its fastest mode, near 225 rad/s, gives
+    omega h = 0.23 at 1 ms, inside the formula's stability interval on the imaginary axis
+    (omega h <= 1.76, so substeps up to 7.8 ms are stable for the paper's plant), where it damps
+    that mode by only 1.6e-10 per step. The step is thus set by accuracy alone, and a high order
+    buys it with few right-hand sides: 7 per step. There is no error estimate and no step
+    control: the error is fixed by the step and was measured instead (docs/plant.md: 1.3e-9 over
+    the 5 s reference at 1 ms; ``bench/integrators.py`` compares the candidates at equal error
+    and computes their stability).
+``"dopri5"`` (accurate)
     Dormand-Prince 5(4) with adaptive steps, error per component against
     ``atol + rtol * max(|x|, |x_new|)``; the last accepted step size is carried to the next
     communication step (it is part of the integrator's state).
@@ -26,7 +37,7 @@ from numba import njit
 from .model import N_X, _derivative, _workspace
 from .params import DEFAULT_PARAMS, PlantParams
 
-METHODS = ("dopri5", "rk4")
+METHODS = ("rk6", "dopri5", "rk4")
 
 # Dormand-Prince 5(4) tableau.
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -41,6 +52,25 @@ _A = np.array([
 ])
 _B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
 _E = _B - np.array([5179 / 57600, 0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+
+# The sixth-order formula of the embedded pair NEW6(4) of Ch. Tsitouras and S. N. Papakostas,
+# "Cheap error estimation for Runge-Kutta methods", SIAM J. Sci. Comput. 20(6), 2067-2088 (1999):
+# 7 stages, the fewest a sixth-order explicit formula can have (the pair's fourth-order
+# companion, its error estimate, is not used). Nodes c = [0, 4/27, 2/9, 3/7, 11/16, 10/13, 1].
+# tests/test_plant.py checks the 37 order conditions up to order 6.
+_RK6_A = np.array([
+    [0, 0, 0, 0, 0, 0, 0],
+    [4 / 27, 0, 0, 0, 0, 0, 0],
+    [1 / 18, 1 / 6, 0, 0, 0, 0, 0],
+    [66 / 343, -729 / 1372, 1053 / 1372, 0, 0, 0, 0],
+    [13339 / 49152, -4617 / 16384, 5427 / 53248, 95207 / 159744, 0, 0, 0],
+    [-6935 / 57122, 23085 / 48334, 33363360 / 273642941, 972160 / 118442467,
+     172687360 / 610434253, 0, 0],
+    [611 / 1891, -4617 / 7564, 6041007 / 13176488, 12708836 / 22100117, -35840000 / 62461621,
+     6597591 / 7972456, 0],
+])
+_RK6_B = np.array([131 / 1800, 0, 1121931 / 3902080, 319333 / 1682928, 262144 / 2477325,
+                   4084223 / 15177600, 1891 / 25200])
 
 STATUS_OK, STATUS_NONFINITE, STATUS_STEP_LIMIT = 0, 1, 2
 
@@ -73,10 +103,39 @@ def _rk4(x, u, p, G, h, n):
 
 
 @njit(cache=True)
+def _rk6(x, u, p, G, h, n):
+    """n steps of the sixth-order formula (_RK6_A, _RK6_B) of size h/n from x with u held;
+    returns (x_new, status)."""
+    dt = h / n
+    K = np.empty((7, N_X))
+    y = x.copy()
+    tmp = np.empty(N_X)
+    ws = _workspace()
+    for _ in range(n):
+        _derivative(y, u, p, G, K[0], ws)
+        for s in range(1, 7):
+            for i in range(N_X):
+                acc = 0.0
+                for j in range(s):
+                    acc += _RK6_A[s, j] * K[j, i]
+                tmp[i] = y[i] + dt * acc
+            _derivative(tmp, u, p, G, K[s], ws)
+        for i in range(N_X):
+            acc = 0.0
+            for j in range(7):
+                acc += _RK6_B[j] * K[j, i]
+            y[i] += dt * acc
+        for i in range(N_X):
+            if not math.isfinite(y[i]):
+                return y, STATUS_NONFINITE
+    return y, STATUS_OK
+
+
+@njit(cache=True)
 def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
     """Adaptive Dormand-Prince 5(4) over [0, h] from x with u held, first trial step dt.
 
-    Returns (x_new, dt_next, accepted steps, status).
+    Returns (x_new, dt_next, right-hand-side evaluations, status).
     """
     K = np.empty((7, N_X))
     y = x.copy()
@@ -84,7 +143,7 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
     ynew = np.empty(N_X)
     ws = _workspace()
     t = 0.0
-    steps = 0
+    evaluations = 1
     dt = min(dt, h)
     _derivative(y, u, p, G, K[0], ws)
     for _ in range(max_steps):
@@ -98,6 +157,7 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
                     acc += dt * A[s, j] * K[j, i]
                 tmp[i] = acc
             _derivative(tmp, u, p, G, K[s], ws)
+        evaluations += 6
         err = 0.0
         for i in range(N_X):
             acc = y[i]
@@ -110,20 +170,19 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
             err += (e / sc) ** 2
         err = math.sqrt(err / N_X)
         if not math.isfinite(err):
-            return y, dt, steps, STATUS_NONFINITE
+            return y, dt, evaluations, STATUS_NONFINITE
         if err <= 1.0:
             t = h if last else t + dt
             y[:] = ynew
             K[0] = K[6]  # first same as last
-            steps += 1
             factor = 5.0 if err == 0.0 else min(5.0, 0.9 * err ** -0.2)
             dt_next = dt * factor
             if last:
-                return y, max(dt_next, dt), steps, STATUS_OK
+                return y, max(dt_next, dt), evaluations, STATUS_OK
             dt = dt_next
         else:
             dt *= max(0.2, 0.9 * err ** -0.2)
-    return y, dt, steps, STATUS_STEP_LIMIT
+    return y, dt, evaluations, STATUS_STEP_LIMIT
 
 
 class IntegrationError(ArithmeticError):
@@ -134,22 +193,25 @@ class IntegrationError(ArithmeticError):
 class Integrator:
     """Advances the plant state over communication steps with the input held.
 
-    ``dt`` is the trial step size of ``"dopri5"`` carried between calls; it is state: save and
-    restore it with the plant state for a bitwise reproducible rollback.
+    ``method`` is one of METHODS; ``rtol`` and ``atol`` are the tolerances of ``"dopri5"``,
+    ``max_substep`` (s) the largest substep of ``"rk4"``, ``rk6_max_substep`` (s) that of
+    ``"rk6"``. ``dt`` is the trial step size of ``"dopri5"`` carried between calls; it is state:
+    save and restore it with the plant state for a bitwise reproducible rollback.
     """
 
     params: PlantParams = DEFAULT_PARAMS
-    method: str = "dopri5"
+    method: str = "rk6"
     rtol: float = 1e-9
     atol: float = 1e-12
     max_substep: float = 2.5e-4
+    rk6_max_substep: float = 1e-3
     max_steps: int = 100_000
     dt: float = 1e-4
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"integrator method must be one of {METHODS}, got {self.method!r}")
-        for name in ("rtol", "atol", "max_substep", "dt"):
+        for name in ("rtol", "atol", "max_substep", "rk6_max_substep", "dt"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"integrator {name} = {value!r} must be a finite positive number")
@@ -159,9 +221,10 @@ class Integrator:
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         P = self.params
-        if self.method == "rk4":
-            n = max(1, math.ceil(h / self.max_substep * (1 - 1e-12)))
-            y, status = _rk4(x, u, P.packed, P.gram, h, n)
+        if self.method == "rk6":
+            y, status = _rk6(x, u, P.packed, P.gram, h, _substeps(h, self.rk6_max_substep))
+        elif self.method == "rk4":
+            y, status = _rk4(x, u, P.packed, P.gram, h, _substeps(h, self.max_substep))
         else:
             y, self.dt, _, status = _dopri5(x, u, P.packed, P.gram, h, self.rtol, self.atol,
                                             self.dt, self.max_steps, _A, _B, _E)
@@ -171,6 +234,11 @@ class Integrator:
             raise IntegrationError(
                 f"the integrator needed more than {self.max_steps} steps for one communication step")
         return y
+
+
+def _substeps(h: float, max_substep: float) -> int:
+    """The number of equal substeps no longer than max_substep that make up a step of h."""
+    return max(1, math.ceil(h / max_substep * (1 - 1e-12)))
 
 
 def simulate(x0, u, t_end: float, h: float, integrator: Integrator | None = None) -> np.ndarray:

@@ -69,11 +69,15 @@ def _declare() -> tuple[Variable, ...]:
     out.extend(_DERIVED)
     out.extend(plant_parameter_variables())
     out.append(Variable("integrator", "parameter", "",
-                        "integration over a communication step: dopri5 (accurate) or rk4 (fast)",
-                        "dopri5", type="String"))
+                        "integration over a communication step: rk6 (default: sixth order, fixed "
+                        "substeps of at most rk6_max_substep), dopri5 (adaptive, rtol and atol) or "
+                        "rk4 (fixed substeps of at most max_substep)", "rk6", type="String"))
     out.append(Variable("rtol", "parameter", "", "relative tolerance of dopri5", 1e-9, min=0.0))
     out.append(Variable("atol", "parameter", "", "absolute tolerance of dopri5", 1e-12, min=0.0))
     out.append(Variable("max_substep", "parameter", "s", "largest rk4 substep", 2.5e-4, min=0.0))
+    out.append(Variable("rk6_max_substep", "parameter", "s",
+                        "largest rk6 substep: the communication step is split into the fewest "
+                        "equal substeps no longer than this", 1e-3, min=0.0))
     for name, start in zip(STATE_NAMES, INITIAL_STATE):
         unit, _ = _COORD_INFO[name.removeprefix("d") if name not in _COORD_INFO else name]
         if name not in _COORD_INFO:
@@ -97,7 +101,7 @@ class PlantUnit(Unit):
             if v["integrator"] not in METHODS:
                 raise ValueError(f"integrator = {v['integrator']!r} must be one of {METHODS}")
             self.integrator = Integrator(self.params, v["integrator"], v["rtol"], v["atol"],
-                                         v["max_substep"])
+                                         v["max_substep"], v["rk6_max_substep"])
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
         self.x = np.array([v[n + "_start"] for n in STATE_NAMES], dtype=float)

@@ -243,31 +243,39 @@ def test_isolated_pinned_pinned_link_frequencies():
 # ---- conservation laws under integration --------------------------------------------------------
 
 TIGHT = dict(method="dopri5", rtol=1e-12, atol=1e-15)
+#: the default, rk6 (one step per millisecond: 10 per communication step of 0.01 s below)
+RK6 = dict(method="rk6")
 
 
-def test_energy_conserved_without_input():
-    X = plant.simulate(PERTURBED, np.zeros(3), 10.0, 0.01, plant.Integrator(**TIGHT))
+@pytest.mark.parametrize("settings,bound", [
+    (TIGHT, 1e-9),
+    (RK6, 1e-7),  # measured 4.6e-8 over 10 s
+])
+def test_energy_conserved_without_input(settings, bound):
+    X = plant.simulate(PERTURBED, np.zeros(3), 10.0, 0.01, plant.Integrator(**settings))
     E = np.array([plant.total_energy(x) for x in X])
     assert E[0] > 0.1
-    assert np.abs(E - E[0]).max() <= 1e-9 * E[0]
+    assert np.abs(E - E[0]).max() <= bound * E[0]
 
 
-def test_angular_momentum_conserved_with_motor_torques():
+@pytest.mark.parametrize("settings", [TIGHT, RK6])
+def test_angular_momentum_conserved_with_motor_torques(settings):
     u = np.array([0.0, 2.0, -1.0])
-    X = plant.simulate(PERTURBED, u, 5.0, 0.01, plant.Integrator(**TIGHT))
+    X = plant.simulate(PERTURBED, u, 5.0, 0.01, plant.Integrator(**settings))
     L = np.array([plant.angular_momentum(x) for x in X])
     scale = np.abs(L).max()
     assert scale > 0.1
     assert np.abs(L - L[0]).max() <= 1e-9 * scale
     # while the base torque changes it at the rate tau_0
-    Xb = plant.simulate(PERTURBED, np.array([1.5, 0, 0]), 1.0, 0.01, plant.Integrator(**TIGHT))
+    Xb = plant.simulate(PERTURBED, np.array([1.5, 0, 0]), 1.0, 0.01, plant.Integrator(**settings))
     assert plant.angular_momentum(Xb[-1]) - plant.angular_momentum(Xb[0]) == pytest.approx(1.5, rel=1e-8)
 
 
-def test_energy_changes_by_work_done():
+@pytest.mark.parametrize("settings", [TIGHT, RK6])
+def test_energy_changes_by_work_done(settings):
     """E(T) - E(0) = tau_0 (q_0(T) - q_0(0)) + tau_m . (q_m(T) - q_m(0)) for a constant input."""
     u = np.array([1.0, 3.0, -2.0])
-    X = plant.simulate(PERTURBED, u, 3.0, 0.01, plant.Integrator(**TIGHT))
+    X = plant.simulate(PERTURBED, u, 3.0, 0.01, plant.Integrator(**settings))
     work = u[0] * (X[-1, 1] - X[0, 1]) + u[1:] @ (X[-1, 8:10] - X[0, 8:10])
     dE = plant.total_energy(X[-1]) - plant.total_energy(X[0])
     assert abs(work) > 1.0
@@ -282,6 +290,7 @@ def reference_5s():
 
 
 @pytest.mark.parametrize("settings,bound", [
+    (dict(method="rk6"), 1e-8),             # the default, one step per 1 ms: measured 1.3e-9
     (dict(method="dopri5"), 1e-8),          # measured 1.1e-9 (docs/plant.md)
     (dict(method="rk4"), 5e-7),             # 0.25 ms substeps, measured 7.0e-8
     (dict(method="rk4", max_substep=1e-3), 1e-4),  # one RK4 step per 1 ms, measured 2.1e-5
@@ -300,18 +309,84 @@ def test_one_rk4_step_per_10ms_damps_the_stiff_modes():
     assert E < 0.9 * E0
 
 
-def test_integrator_reports_divergence():
+@pytest.mark.parametrize("method", plant.METHODS)
+def test_integrator_reports_divergence(method):
     bad = PERTURBED.copy()
     bad[5] = np.nan
     with pytest.raises(plant.IntegrationError, match="non-finite"):
-        plant.Integrator().advance(bad, np.zeros(3), 1e-3)
+        plant.Integrator(method=method).advance(bad, np.zeros(3), 1e-3)
     with pytest.raises(ValueError, match="method"):
         plant.Integrator(method="euler")
+    with pytest.raises(ValueError, match="rk6_max_substep"):
+        plant.Integrator(rk6_max_substep=0.0)
 
 
-def test_rk4_substeps_cover_the_step_exactly():
+@pytest.mark.parametrize("settings,steps", [(dict(method="rk4", max_substep=5e-4), 2),
+                                            (dict(method="rk6"), 1)])
+def test_fixed_substeps_cover_the_step_exactly(settings, steps):
     """Two communication steps of h equal one of 2h split into the same substeps."""
-    integ = plant.Integrator(method="rk4", max_substep=5e-4)
+    integ = plant.Integrator(**settings)
     a = integ.advance(integ.advance(PERTURBED, np.ones(3), 1e-3), np.ones(3), 1e-3)
-    b = plant.Integrator(method="rk4", max_substep=5e-4).advance(PERTURBED, np.ones(3), 2e-3)
+    b = plant.Integrator(**settings).advance(PERTURBED, np.ones(3), 2e-3)
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+    assert plant.integrate._substeps(1e-3, integ.rk6_max_substep if integ.method == "rk6"
+                                     else integ.max_substep) == steps
+
+
+# ---- the rk6 tableau ---------------------------------------------------------------------------
+
+def _rooted_trees(order):
+    """The rooted trees with `order` nodes, each a sorted tuple of (size, subtree) children."""
+    if order == 1:
+        return [()]
+    found = set()
+
+    def grow(remaining, smallest, children):
+        if remaining == 0:
+            found.add(tuple(sorted(children)))
+            return
+        for k in range(1, remaining + 1):
+            for t in _rooted_trees(k):
+                if (k, t) >= smallest:
+                    grow(remaining - k, (k, t), children + [(k, t)])
+
+    grow(order - 1, (0, ()), [])
+    return sorted(found)
+
+
+def _condition(A, b, tree):
+    """gamma(t) b . Phi(t) - 1, zero when the order condition of the tree t holds."""
+    def weights(t):
+        w = np.ones(len(b))
+        for _, child in t:
+            w = w * (A @ weights(child))
+        return w
+
+    def gamma(t):
+        g = 1 + sum(k for k, _ in t)
+        for _, child in t:
+            g *= gamma(child)
+        return g
+
+    return gamma(tree) * (b @ weights(tree)) - 1.0
+
+
+def test_rk6_tableau_has_order_six():
+    """All 37 order conditions up to order 6 hold (the number of rooted trees: 1, 1, 2, 4, 9, 20),
+    and not all 48 of order 7: the formula is of order 6 exactly."""
+    A, b = plant.integrate._RK6_A, plant.integrate._RK6_B
+    assert [len(_rooted_trees(p)) for p in range(1, 8)] == [1, 1, 2, 4, 9, 20, 48]
+    assert np.allclose(np.triu(A), 0.0)  # explicit
+    for p in range(1, 7):
+        for tree in _rooted_trees(p):
+            assert abs(_condition(A, b, tree)) < 1e-13, (p, tree)
+    assert max(abs(_condition(A, b, t)) for t in _rooted_trees(7)) > 1e-3
+
+
+def test_plant_unit_declares_rk6_as_default():
+    from flexrobot.plant.plantunit import PlantUnit
+
+    declared = {v.name: v for v in PlantUnit.VARIABLES}
+    assert declared["integrator"].start == "rk6" == plant.Integrator().method
+    assert all(m in declared["integrator"].description for m in plant.METHODS)
+    assert declared["rk6_max_substep"].start == plant.Integrator().rk6_max_substep == 1e-3

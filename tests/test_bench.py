@@ -1,0 +1,23 @@
+"""The benchmark scripts run (quickly): they must not rot. No timing is asserted."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "bench"
+
+
+@pytest.mark.parametrize("script,expected", [
+    ("bench_plant.py", ["1. right-hand side", "2. one 1 ms macro step", "3. the 0.05 s horizon",
+                        "rk6, one step per 1 ms (default)", "dopri5", "rk4"]),
+    ("integrators.py", ["rk6, 1 per 1 ms", "vern7, 1 per 1 ms", "dop853, 1 per 1 ms",
+                        "dopri5, rtol 1e-09"]),
+])
+def test_bench_script_runs_quick(script, expected):
+    proc = subprocess.run([sys.executable, str(BENCH / script), "--quick"], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    for text in expected:
+        assert text in proc.stdout
