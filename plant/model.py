@@ -252,11 +252,9 @@ def _derivative(x, u, p, G, dx, ws):
 
 
 @njit(cache=True)
-def _state_derivative(x, u, p, G):
-    """dx = f(x, u) as a new array."""
-    dx = np.empty(N_X)
+def _state_derivative(x, u, p, G, dx):
+    """dx = f(x, u) written into dx, with a workspace of its own."""
     _derivative(x, u, p, G, dx, _workspace())
-    return dx
 
 
 @njit(cache=True)
@@ -317,8 +315,9 @@ def state_derivative(t, x, u, params: PlantParams | None = None) -> np.ndarray:
     x (20,) as in the module docstring, u = [tau_0, tau_m1, tau_m2] (N.m); returns dx (20,).
     """
     P = _params(params)
-    return _state_derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), P.packed,
-                             P.gram)
+    dx = np.empty(N_X)
+    _state_derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), P.packed, P.gram, dx)
+    return dx
 
 
 def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
