@@ -21,8 +21,10 @@ STATE_NAMES = COORDINATES + VELOCITIES
 INPUT_NAMES = ("tau_0", "tau_m1", "tau_m2")
 #: The paper's initial state (section 4).
 INITIAL_STATE = np.array([0.0, 1.9, 0.7, 0.5, 0, 0, 0, 0, 0.7, 0.5] + [0.0] * 10)
-#: integration methods over a communication step (plant/integrate.py)
-METHODS = ("dopri5", "rk4")
+#: integration methods over a communication step (plant/integrate.py); the first is the default
+METHODS = ("rk6", "dopri5", "rk4")
+#: rk6's substep must stay below this: the 225 rad/s mode's stability limit (docs/plant.md)
+RK6_MAX_STABLE = 7.5e-3
 
 _COORD_INFO = {
     "q_b": ("m", "base spring deformation"),
@@ -80,21 +82,27 @@ def plant_params_from(values: dict, prefix: str = "") -> PlantParams:
         raise ParameterError(prefix + str(exc), prefix + exc.parameter) from exc
 
 
-def check_integrator(method: str, rtol: float, atol: float, max_substep: float) -> None:
+def check_integrator(method: str, rtol: float, atol: float, max_substep: float,
+                     rk6_max_substep: float) -> None:
     """ParameterError naming the first invalid integrator setting."""
     if method not in METHODS:
         raise ParameterError(f"integrator = {method!r} is not an integration method (one of {', '.join(METHODS)})",
                              "integrator")
-    for name, value in (("rtol", rtol), ("atol", atol), ("max_substep", max_substep)):
+    for name, value in (("rtol", rtol), ("atol", atol), ("max_substep", max_substep),
+                        ("rk6_max_substep", rk6_max_substep)):
         if not (math.isfinite(value) and value > 0):
             raise ParameterError(f"{name} = {value!r} must be a finite positive number", name)
+    if rk6_max_substep > RK6_MAX_STABLE:
+        raise ParameterError(f"rk6_max_substep = {rk6_max_substep!r} s must be at most {RK6_MAX_STABLE:g} s: "
+                             f"beyond it rk6 is unstable for this plant", "rk6_max_substep")
 
 
 def plant_unit_params(values: dict) -> PlantParams:
     """The plant unit's parameter values checked: its PlantParams, the integrator settings and
     a finite initial state (ParameterError naming the parameter otherwise)."""
     params = plant_params_from(values)
-    check_integrator(values["integrator"], values["rtol"], values["atol"], values["max_substep"])
+    check_integrator(values["integrator"], values["rtol"], values["atol"], values["max_substep"],
+                     values["rk6_max_substep"])
     for name in STATE_NAMES:
         if not math.isfinite(values[name + "_start"]):
             raise ParameterError(f"{name}_start = {values[name + '_start']!r} must be finite",
@@ -111,11 +119,17 @@ def _declare() -> tuple[Variable, ...]:
     out.extend(DERIVED_OUTPUTS)
     out.extend(plant_parameter_variables())
     out.append(Variable("integrator", "parameter", "",
-                        "integration over a communication step: dopri5 (accurate) or rk4 (fast)",
-                        "dopri5", type="Enumeration", items=METHODS))
+                        "integration over a communication step: rk6 (default: sixth order, fixed "
+                        "substeps of at most rk6_max_substep), dopri5 (adaptive, rtol and atol) or "
+                        "rk4 (fixed substeps of at most max_substep)", METHODS[0], type="Enumeration",
+                        items=METHODS))
     out.append(Variable("rtol", "parameter", "", "relative tolerance of dopri5", 1e-9, min=0.0))
     out.append(Variable("atol", "parameter", "", "absolute tolerance of dopri5", 1e-12, min=0.0))
     out.append(Variable("max_substep", "parameter", "s", "largest rk4 substep", 2.5e-4, min=0.0))
+    out.append(Variable("rk6_max_substep", "parameter", "s",
+                        "largest rk6 substep: the communication step is split into the fewest "
+                        "equal substeps no longer than this (stable below 1.76 / the fastest mode: "
+                        "7.8 ms for the paper's plant)", 1e-3, min=0.0, max=RK6_MAX_STABLE))
     for name, start in zip(STATE_NAMES, INITIAL_STATE):
         out.append(Variable(name + "_start", "parameter", state_unit(name),
                             f"initial value of {name}", float(start)))

@@ -27,7 +27,7 @@ class PlantUnit(Unit):
         v = self.values
         self.params = plant_unit_params(v)
         self.integrator = Integrator(self.params, v["integrator"], v["rtol"], v["atol"],
-                                     v["max_substep"])
+                                     v["max_substep"], v["rk6_max_substep"])
         self.x = np.array([v[n + "_start"] for n in STATE_NAMES], dtype=float)
         self._publish()
 

@@ -261,7 +261,7 @@ def test_robust_rc_variant_learns_joint_2_faster_but_not_base_and_joint_1():
 
 
 # ---------------------------------------------------------------------------------------------
-# the search integrator (rk4, 0.25 ms substeps) against the default (dopri5)
+# the search integrator (rk4, 0.25 ms substeps) against the study's (dopri5)
 
 
 def test_rk4_search_runs_agree_with_dopri5():
