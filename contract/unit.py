@@ -164,7 +164,7 @@ class Unit:
 
     def needs_refresh(self, index) -> bool:
         """Whether reading the outputs y[index] needs refresh_outputs() first."""
-        return self.LAZY_FROM is not None and any(i >= self.LAZY_FROM for i in index)
+        return self.LAZY_FROM is not None and len(index) > 0 and max(index) >= self.LAZY_FROM
 
     def __setitem__(self, name, value):
         var = self.DECLARED.get(name)

@@ -87,6 +87,8 @@ class FastController:
         self.K_f = fast_gain(p) if p.enable_fast else np.zeros((2, 6))
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
+        P = p.nominal  # what _fast_output takes after (x, tau_0, tau_ns, y)
+        self._args = (P.packed, P.gram, self.K_f, self._scale, self.K_c, P.K_m, p.enable_fast)
         d = p.input_delay
         self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
@@ -95,9 +97,7 @@ class FastController:
     def output_into(self, x, tau_0: float, tau_ns, y) -> None:
         """y = [tau_m (2), tau_nf (2)] from the plant state x (20,) and the slow torques;
         StepError when an input is not finite."""
-        P = self.params.nominal
-        if not _fast_output(x, float(tau_0), tau_ns, y, P.packed, P.gram, self.K_f, self._scale,
-                            self.K_c, P.K_m, self.params.enable_fast):
+        if not _fast_output(x, float(tau_0), tau_ns, y, *self._args):
             raise StepError("an input of the fast controller is not finite")
 
     def output(self, x, tau_0: float, tau_ns):

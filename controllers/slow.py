@@ -157,27 +157,28 @@ def _slow_sample(t, t_law, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, e
     bad = _first_nonfinite(m)
     if bad >= 0:
         return bad
-    q, dq, delta, ddelta = m[0:3], m[3:6], m[6:10], m[10:14]
     qd, dqd = _trajectory(t_law, offset, cos, sin, kw)
-    qs = np.concatenate((delta, qd - q, ddelta, dqd - dq))
-    F = -(K_s @ qs)
-    qh = qd - w[eh:eh + 3]
-    dqh = dqd - w[eh + 3:eh + 6]
-    e_r = qh - q
-    s = (dqh - dq) + np.tanh(e_r)
-    sgn = np.minimum(np.maximum(s / phi, -1.0), 1.0) if phi > 0 else np.sign(s)
+    qs = np.empty(14)  # [delta, qd - q, ddelta, dqd - dq]
+    for i in range(4):
+        qs[i], qs[7 + i] = m[6 + i], m[10 + i]
+    for i in range(3):
+        qs[4 + i], qs[11 + i] = qd[i] - m[i], dqd[i] - m[3 + i]
+    F = K_s @ qs
     rc = C @ w if enable_rc else np.zeros(3)
-    gamma = gains[3]
-    u_rc = np.minimum(np.maximum(rc, -gamma), gamma)
-    y[0:3] = gains[0] * np.tanh(s) + gains[1] * np.tanh(e_r) + gains[2] * sgn + u_rc
-    y[3:6] = qd if t_law == t else _trajectory(t, offset, cos, sin, kw)[0]
-    y[6:9], y[9:12], y[12:15] = qh, F, u_rc
-    last[0:3] = s if enable_rc else np.zeros(3)
-    last[3:6] = F
-    if anti_windup:
-        for i in range(3):
-            if abs(rc[i]) > gamma[i] and last[i] * rc[i] > 0:
-                last[i] = 0.0
+    qd_out = qd if t_law == t else _trajectory(t, offset, cos, sin, kw)[0]
+    for i in range(3):  # per axis, scalar: no temporaries
+        qh = qd[i] - w[eh + i]
+        e_r = qh - m[i]
+        s = ((dqd[i] - w[eh + 3 + i]) - m[3 + i]) + np.tanh(e_r)
+        sgn = min(max(s / phi, -1.0), 1.0) if phi > 0 else np.sign(s)
+        gamma = gains[3, i]
+        u_rc = min(max(rc[i], -gamma), gamma)
+        y[i] = gains[0, i] * np.tanh(s) + gains[1, i] * np.tanh(e_r) + gains[2, i] * sgn + u_rc
+        y[3 + i], y[6 + i], y[9 + i], y[12 + i] = qd_out[i], qh, -F[i], u_rc
+        last[i] = s if enable_rc else 0.0
+        last[3 + i] = -F[i]
+        if anti_windup and abs(rc[i]) > gamma and last[i] * rc[i] > 0:
+            last[i] = 0.0
     return -1
 
 
@@ -185,6 +186,17 @@ def _slow_sample(t, t_law, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, e
 def _slow_advance(w, Ad, Bd, last):
     """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH)."""
     w[:] = np.dot(Ad, w) + np.dot(Bd, last)
+
+
+@njit(cache=True)
+def _slow_step(t, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
+               anti_windup, Ad, Bd):
+    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call."""
+    bad = _slow_sample(t, t, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
+                       anti_windup)
+    if bad < 0:
+        _slow_advance(w, Ad, Bd, last)
+    return bad
 
 
 class SlowController:
@@ -242,6 +254,9 @@ class SlowController:
         if self._h != h:
             self._Ad, self._Bd = (np.ascontiguousarray(M) for M in zoh(self._A, self._B, h))
             self._h = h
+            p = self.params  # what _slow_step takes after (t, m, y, w, last), fixed for this h
+            self._step_args = (*self._traj, self.K_s, self._C, self.gains, self._eh, p.boundary_layer,
+                               p.enable_rc, p.anti_windup, self._Ad, self._Bd)
 
     def sample_into(self, t, m, y, t_law=None) -> int:
         """The sample at t from the slow state m = [q, dq, delta, ddelta] (14,) into y (15,), the
@@ -263,6 +278,16 @@ class SlowController:
         """sample_into() at t_0; it fills the history (a host with a delay applies it first)."""
         bad = self.sample_into(t, m, y)
         self.history[:] = y[0:3]
+        return bad
+
+    def step(self, t, h, m, y) -> int:
+        """sample() at t_k, then advance(h): one step of the sampled controller (-1, or the
+        index of a non-finite entry of m)."""
+        if self.predictor is None and self._h == h:
+            return _slow_step(t, m, y, self.w, self._last, *self._step_args)
+        bad = self.sample(t, h, m, y)
+        if bad < 0:
+            self.advance(h)
         return bad
 
     def sample(self, t, h, m, y) -> int:

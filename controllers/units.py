@@ -52,19 +52,13 @@ class SlowUnit(_DelayHistory, Unit):
     def setup(self) -> None:
         self.controller = SlowController(self.slow_params())
 
-    def _compute(self, t, h=None):
-        """The outputs at t: the first sample (h None), or a step of h (delay prediction)."""
-        ctl = self.controller
-        bad = ctl.start(t, self.u, self.y) if h is None else ctl.sample(t, h, self.u, self.y)
-        if bad >= 0:
-            self.check_inputs()  # names the input (a prediction from finite inputs stays finite)
-
     def compute_initial_outputs(self) -> None:
-        self._compute(self.time)
+        if self.controller.start(self.time, self.u, self.y) >= 0:
+            self.check_inputs()  # names the input
 
     def step(self, t: float, h: float) -> None:
-        self._compute(t, h)
-        self.controller.advance(h)
+        if self.controller.step(t, h, self.u, self.y) >= 0:
+            self.check_inputs()  # names the input (a prediction from finite inputs stays finite)
 
 
 class FastUnit(_DelayHistory, Unit):

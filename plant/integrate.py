@@ -29,7 +29,7 @@ Measured errors against a tight reference (``bench/bench_plant.py`` and the test
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -203,6 +203,8 @@ class Integrator:
     rk6_max_substep: float = 1e-3
     max_steps: int = 100_000
     dt: float = 1e-4
+    _h: float = field(default=0.0, init=False, repr=False, compare=False)
+    _n: int = field(default=1, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_integrator(self.method, self.rtol, self.atol, self.max_substep, self.rk6_max_substep)
@@ -215,7 +217,9 @@ class Integrator:
         u = np.asarray(u, dtype=float)
         P = self.params
         if self.method == "rk6":
-            y, status = _rk6(x, u, P.packed, P.gram, h, _substeps(h, self.rk6_max_substep))
+            if h != self._h:  # the substeps of the last step size, kept: the hot path
+                self._h, self._n = h, _substeps(h, self.rk6_max_substep)
+            y, status = _rk6(x, u, P.packed, P.gram, h, self._n)
         elif self.method == "rk4":
             y, status = _rk4(x, u, P.packed, P.gram, h, _substeps(h, self.max_substep))
         else:

@@ -85,7 +85,7 @@ def test_state_save_step_restore_step_is_bitwise(run_worker, mid):
 def test_failures_discard_and_instance_stays_usable(run_worker, case):
     r = run_worker("fmpy")[case]
     refused = {"bad_parameter": "k_b = -500.0 must be a finite positive number",
-               "percent_in_message": "integrator = '100% fast' is not a valid Enumeration value (one of dopri5, rk4)",
+               "percent_in_message": "integrator = '100% fast' is not a valid Enumeration value (one of rk6, dopri5, rk4)",
                "slow_bad_gain": "K_0 = (200.0, -1.0, 20.0) must not be negative"}
     if case in refused:  # refused at initialization: fmi2Error, with the reason in the log
         assert r["status"] == "init error" and r["step"] is None

@@ -177,6 +177,7 @@ class FMUComponent:
         self.unzipdir = extracted(self.path, self.md.coSimulation.modelIdentifier)
         self.fmu: fmi2.FMU2Slave | None = None
         self.messages: list[str] = []
+        self._plans: dict = {}  #: names -> _groups(names)
         self._dead = False  #: after an error: no more calls but terminate and free
         self._fatal = False  #: after fmi2Fatal: no call at all
         self._start: dict = {}
@@ -211,7 +212,14 @@ class FMUComponent:
 
     # ---- typed values by name (setup, events, recording) ---------------------------------------
     def _groups(self, names):
-        """[(type, value references, positions)] of the named variables."""
+        """[(type, value references, positions)] of the named variables (cached per names)."""
+        key = tuple(names)
+        found = self._plans.get(key)
+        if found is None:
+            found = self._plans[key] = self._group(names)
+        return found
+
+    def _group(self, names):
         groups = {}
         for i, n in enumerate(names):
             v = self._vars[n]

@@ -23,6 +23,7 @@ class UnitComponent:
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values())
         self.can_get_state = True
         self.unit = None
+        self._reads: dict = {}  #: names -> their output indices (or False: not all outputs)
         self._t0 = 0.0
         self._initializing = False
 
@@ -33,13 +34,26 @@ class UnitComponent:
             raise ComponentError(self.name, t0, str(exc)) from exc
         self._t0 = t0
         self.unit.time = t0
+        self._step = self.unit.step
         self._initializing = True
 
+    @property
+    def bus_outputs(self):
+        """All the unit's outputs, for the master to give them one part of its bus (see bind);
+        None for a unit with lazy outputs, which would have to compute them at every step."""
+        return self.unit.OUTPUTS if self.unit.LAZY_FROM is None else None
+
     def bind(self, inputs, outputs, out):
+        """Inputs and outputs on the master's arrays: where they are all of the unit's, in order,
+        the unit's own arrays become those (no copy at a step)."""
         unit = self.unit
         self._out = out
         self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
         self._refresh = unit.needs_refresh(self._outputs)
+        if tuple(outputs) == unit.OUTPUTS and unit.LAZY_FROM is None:
+            out[:] = unit.y
+            unit.y = out
+            self._outputs = None
         if tuple(inputs) == unit.INPUTS:
             self._inputs = None  # the master writes straight into the unit's inputs
             return unit.u
@@ -57,6 +71,8 @@ class UnitComponent:
         unit = self.unit
         if self._initializing:  # as the FMU does in initialization mode
             unit.outputs_in_initialization()
+        if self._outputs is None:  # the unit computes straight into the bus
+            return
         if self._refresh:
             unit.refresh_outputs()
         unit.y.take(self._outputs, out=self._out)
@@ -70,17 +86,28 @@ class UnitComponent:
 
     def do_step(self, t: float, h: float) -> None:
         try:
-            self.unit.do_step(t, h)
+            self._step(t, h)
+            self.unit.time = t + h
         except UnitError as exc:
             raise ComponentError(self.name, t, str(exc)) from exc
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
             raise ComponentError(self.name, t, f"{type(exc).__name__}: {exc}") from exc
 
     def get(self, names) -> list:
-        if self._initializing:
-            self.unit.outputs_in_initialization()
         unit = self.unit
-        return [unit.fmi_value(n) for n in names]
+        if self._initializing:
+            unit.outputs_in_initialization()
+        key = tuple(names)
+        index = self._reads.get(key)
+        if index is None:  # outputs only: read from the array at once (the recorder's case)
+            slots = [unit._SLOT.get(n) for n in names]
+            ok = all(s is not None and s[0] == "y" for s in slots)
+            index = self._reads[key] = np.array([s[1] for s in slots], dtype=np.intp) if ok else False
+        if index is False:
+            return [unit.fmi_value(n) for n in names]
+        if unit.needs_refresh(index):
+            unit.refresh_outputs()
+        return unit.y[index].tolist()
 
     def set(self, names, values) -> None:
         unit = self.unit

@@ -8,6 +8,9 @@ are observers (:mod:`.observers`).
 Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration) has a
 slot in one float64 array, the *bus*; each component writes its connected outputs into its part
 of the bus (``pull_outputs``) and has its connected inputs gathered from it (``push_inputs``).
+A component that names ``bus_outputs`` (all its outputs, kept in one array: an in-process unit)
+gets a part of the bus for all of them, and its inputs are gathered in the order it declares
+them: it can then compute straight into the bus and read straight from it.
 String connections are copied one by one. Gauss-Seidel steps the components in the order of
 :mod:`.coupling`, each on the outputs current just before its step; Jacobi gathers every input
 first, then steps every component, then reads every output. After every step the bus is checked
@@ -175,15 +178,25 @@ class Master:
         for c in numeric:
             if c.output not in outputs[c.src]:
                 outputs[c.src].append(c.output)
+        for n, comp in comps.items():
+            # a component that keeps all its outputs in one array (an in-process unit) gets a
+            # part of the bus for all of them, and writes them there itself
+            every = getattr(comp, "bus_outputs", None)
+            if every and set(outputs[n]) <= set(every):
+                outputs[n] = list(every)
         offsets, total = {}, 0
         for n in comps:
             offsets[n] = total
             total += len(outputs[n])
         self.bus = np.zeros(total)
+        self._ones = np.ones(total)
         self._slot = {(n, o): offsets[n] + i for n in comps for i, o in enumerate(outputs[n])}
         self._ports = {}
         for n, comp in comps.items():
-            ins = [c for c in numeric if c.dst == n]
+            # gathered in the order the component declares its inputs: an in-process unit then
+            # takes the bus values straight into its input array
+            rank = {name: i for i, name in enumerate(comp.variables)}
+            ins = sorted((c for c in numeric if c.dst == n), key=lambda c: rank[c.input])
             out = slice(offsets[n], offsets[n] + len(outputs[n]))
             inbuf = comp.bind([c.input for c in ins], outputs[n], self.bus[out])
             gather = np.array([self._slot[(c.src, c.output)] for c in ins], dtype=np.intp) if ins else None
@@ -211,7 +224,7 @@ class Master:
     def _check(self, t: float, ports=None) -> None:
         """ComponentError for the first component (in order) with a non-finite output."""
         bus = self.bus
-        if math.isfinite(bus.dot(bus)):  # one test for all (a huge value makes it look again)
+        if math.isfinite(bus.dot(self._ones)):  # one test for all (a sum that overflows: a closer look)
             return
         for port in ports or self._sequence:
             part = bus[port.out]
