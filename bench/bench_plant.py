@@ -81,12 +81,13 @@ def _outputs_loop(x, p, G, n):
 
 @njit(cache=True)
 def _fixed_loop(rk6, x, u, p, G, h, substeps, n):
-    """n macro steps of h with rk6 (or rk4) inside compiled code; returns the last state."""
+    """n macro steps of h with rk6 (or rk4) inside compiled code from x; returns the last state."""
+    x = x.copy()
     for _ in range(n):
         if rk6:
-            x, _ = integrate._rk6(x, u, p, G, h, substeps)
+            integrate._rk6(x, u, p, G, h, substeps, x)
         else:
-            x, _ = integrate._rk4(x, u, p, G, h, substeps)
+            integrate._rk4(x, u, p, G, h, substeps, x)
     return x
 
 

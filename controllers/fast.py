@@ -78,7 +78,11 @@ def sampled_fast_model(params: FastParams, h: float):
 
 
 class FastController:
-    """The memoryless fast controller: ``output(x, tau_0, tau_ns) -> (tau_m, tau_nf)``."""
+    """The memoryless fast controller: ``output(x, tau_0, tau_ns) -> (tau_m, tau_nf)``.
+
+    The sampling methods take ``u = [tau_0, tau_ns1, tau_ns2, x (20)]``, the inputs of the
+    FastLQR unit in its order, and write ``y = [tau_m (2), tau_nf (2)]``.
+    """
 
     def __init__(self, params: FastParams | None = None):
         p = FastParams() if params is None else params
@@ -87,50 +91,57 @@ class FastController:
         self.K_f = fast_gain(p) if p.enable_fast else np.zeros((2, 6))
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
-        P = p.nominal  # what _fast_output takes after (x, tau_0, tau_ns, y)
-        self._args = (P.packed, P.gram, self.K_f, self._scale, self.K_c, P.K_m, p.enable_fast)
+        P = p.nominal  # what _fast_output takes after (u, y)
+        self._args = (P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
+                      p.enable_fast)
         d = p.input_delay
         self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
         self.history = np.zeros((d, 3))
+        self._predicted = np.empty(3 + 20)  #: u with the predicted state
 
-    def output_into(self, x, tau_0: float, tau_ns, y) -> None:
-        """y = [tau_m (2), tau_nf (2)] from the plant state x (20,) and the slow torques;
-        StepError when an input is not finite."""
-        if not _fast_output(x, float(tau_0), tau_ns, y, *self._args):
+    def output_into(self, u, y) -> None:
+        """y from u (the class docstring); StepError when an input is not finite."""
+        if not _fast_output(u, y, *self._args):
             raise StepError("an input of the fast controller is not finite")
 
     def output(self, x, tau_0: float, tau_ns):
         """tau_m (2,) and tau_nf (2,) from the plant state x (20,) and the slow torques."""
         y = np.empty(4)
-        self.output_into(np.asarray(x, float), tau_0, np.asarray(tau_ns, float), y)
+        self.output_into(np.concatenate([[tau_0], np.ravel(tau_ns), np.ravel(x)], dtype=float), y)
         return y[0:2], y[2:4]
 
-    def start(self, x, tau_0: float, tau_ns, y) -> None:
+    def start(self, u, y) -> None:
         """The outputs at t_0 (no prediction: nothing was applied before); they fill the history
         (a host with a delay applies them over the first d steps)."""
-        self.output_into(x, tau_0, tau_ns, y)
-        self.history[:, 0] = tau_0
+        self.output_into(u, y)
+        self.history[:, 0] = u[0]
         self.history[:, 1:] = y[0:2]
 
-    def sample(self, x, tau_0: float, tau_ns, h: float, y) -> None:
+    def sample(self, u, h: float, y) -> None:
         """The outputs at t_k for a step h: with input_delay d > 0, on the state predicted for
         t_k + d h (the base torque read now taken as held over the d steps)."""
         if self.predictor is None:
-            return self.output_into(x, tau_0, tau_ns, y)
-        hist = self.history
-        hist[:, 0] = tau_0
-        self.output_into(self.predictor(x, hist, h), tau_0, tau_ns, y)
+            return self.output_into(u, y)
+        hist, predicted = self.history, self._predicted
+        hist[:, 0] = u[0]
+        predicted[:3] = u[:3]
+        predicted[3:] = self.predictor(u[3:], hist, h)
+        self.output_into(predicted, y)
         hist[:-1] = hist[1:]
         hist[-1, 1:] = y[0:2]
 
 
 @njit(cache=True)
-def _fast_output(x, tau_0, tau_ns, y, p, G, K_f, scale, K_c, K_m, enable_fast):
-    """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample into y = [tau_m (2), tau_nf (2)];
-    False (y unchanged) when an input is not finite."""
-    if not (np.isfinite(tau_0) and np.all(np.isfinite(tau_ns)) and np.all(np.isfinite(x))):
-        return False
+def _fast_output(u, y, p, G, K_f, scale, gains, enable_fast):
+    """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample from u = [tau_0, tau_ns (2), x (20)]
+    into y = [tau_m (2), tau_nf (2)], with gains = [K_c (2), K_m (2)]; False (y unchanged) when
+    an input is not finite."""
+    for i in range(u.size):
+        if not np.isfinite(u[i]):
+            return False
+    tau_0, tau_ns, x = u[0], u[1:3], u[3:]
+    K_c, K_m = gains[0:2], gains[2:4]
     sigma = x[8:10] - x[2:4]
     tau_nf = np.zeros(2)
     if enable_fast:

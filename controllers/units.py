@@ -77,20 +77,16 @@ class FastUnit(_DelayHistory, Unit):
     def setup(self) -> None:
         self.controller = FastController(self.fast_params())
 
-    def _compute(self, h=None):
-        """The outputs now: the first sample (h None), or a step of h (delay prediction)."""
-        u, y, ctl = self.u, self.y, self.controller
+    def compute_initial_outputs(self) -> None:
         try:
-            if h is None:
-                ctl.start(u[3:], u[0], u[1:3], y)
-            else:
-                ctl.sample(u[3:], u[0], u[1:3], h, y)
+            self.controller.start(self.u, self.y)
         except StepError:
             self.check_inputs()  # names the input
             raise
 
-    def compute_initial_outputs(self) -> None:
-        self._compute()
-
     def step(self, t: float, h: float) -> None:
-        self._compute(h)
+        try:
+            self.controller.sample(self.u, h, self.y)
+        except StepError:
+            self.check_inputs()  # names the input
+            raise

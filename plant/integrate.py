@@ -76,8 +76,9 @@ STATUS_OK, STATUS_NONFINITE, STATUS_STEP_LIMIT = 0, 1, 2
 
 
 @njit(cache=True)
-def _rk4(x, u, p, G, h, n):
-    """n classical RK4 steps of size h/n from x with u held; returns (x_new, status)."""
+def _rk4(x, u, p, G, h, n, out):
+    """n classical RK4 steps of size h/n from x with u held into out (which may be x: it is
+    written only when the state stays finite); returns the status."""
     dt = h / n
     k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
     y = x.copy()
@@ -98,14 +99,15 @@ def _rk4(x, u, p, G, h, n):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         for i in range(N_X):
             if not math.isfinite(y[i]):
-                return y, STATUS_NONFINITE
-    return y, STATUS_OK
+                return STATUS_NONFINITE
+    out[:] = y
+    return STATUS_OK
 
 
 @njit(cache=True)
-def _rk6(x, u, p, G, h, n):
-    """n steps of the sixth-order formula (_RK6_A, _RK6_B) of size h/n from x with u held;
-    returns (x_new, status)."""
+def _rk6(x, u, p, G, h, n, out):
+    """n steps of the sixth-order formula (_RK6_A, _RK6_B) of size h/n from x with u held into
+    out (which may be x: it is written only when the state stays finite); returns the status."""
     dt = h / n
     K = np.empty((7, N_X))
     y = x.copy()
@@ -127,8 +129,9 @@ def _rk6(x, u, p, G, h, n):
             y[i] += dt * acc
         for i in range(N_X):
             if not math.isfinite(y[i]):
-                return y, STATUS_NONFINITE
-    return y, STATUS_OK
+                return STATUS_NONFINITE
+    out[:] = y
+    return STATUS_OK
 
 
 @njit(cache=True)
@@ -211,26 +214,31 @@ class Integrator:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError(f"dt = {self.dt!r} must be a finite positive number", "dt")
 
-    def advance(self, x, u, h: float) -> np.ndarray:
-        """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds."""
+    def advance(self, x, u, h: float, out=None) -> np.ndarray:
+        """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds,
+        into out if given (which may be x itself: it is written only when the step succeeds)."""
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
+        if out is None:
+            out = np.empty(N_X)
         P = self.params
         if self.method == "rk6":
             if h != self._h:  # the substeps of the last step size, kept: the hot path
                 self._h, self._n = h, _substeps(h, self.rk6_max_substep)
-            y, status = _rk6(x, u, P.packed, P.gram, h, self._n)
+            status = _rk6(x, u, P.packed, P.gram, h, self._n, out)
         elif self.method == "rk4":
-            y, status = _rk4(x, u, P.packed, P.gram, h, _substeps(h, self.max_substep))
+            status = _rk4(x, u, P.packed, P.gram, h, _substeps(h, self.max_substep), out)
         else:
-            y, self.dt, _, status = _dopri5(x, u, P.packed, P.gram, h, self.rtol, self.atol,
-                                            self.dt, self.max_steps, _A, _B, _E)
+            y, dt, _, status = _dopri5(x, u, P.packed, P.gram, h, self.rtol, self.atol,
+                                       self.dt, self.max_steps, _A, _B, _E)
+            if status == STATUS_OK:
+                out[:], self.dt = y, dt
         if status == STATUS_NONFINITE:
             raise IntegrationError("the plant state became non-finite (the simulation diverged)")
         if status == STATUS_STEP_LIMIT:
             raise IntegrationError(
                 f"the integrator needed more than {self.max_steps} steps for one communication step")
-        return y
+        return out
 
 
 def _substeps(h: float, max_substep: float) -> int:
@@ -245,5 +253,5 @@ def simulate(x0, u, t_end: float, h: float, integrator: Integrator | None = None
     out = np.empty((n + 1, N_X))
     out[0] = x0
     for k in range(n):
-        out[k + 1] = integ.advance(out[k], u, h)
+        integ.advance(out[k], u, h, out=out[k + 1])
     return out

@@ -16,10 +16,11 @@ from .model import N_X, _outputs
 
 class PlantUnit(Unit):
     """The 10-DOF plant; inputs held over each communication step, integrated by Integrator.
-    The derived outputs (sigma, end effector, total energy) are computed when read."""
+    The state is the outputs y[:N_X] (it is advanced in place); the derived outputs (sigma, end
+    effector, total energy) are computed when read."""
 
     VARIABLES = PLANT_VARIABLES
-    STATE = ("x", "integrator")
+    STATE = ("integrator",)  # and the state x, saved as part of y
     LAZY_FROM = N_X
     _derived = True  #: y[N_X:] is current (before setup: the declared starts)
 
@@ -28,15 +29,20 @@ class PlantUnit(Unit):
         self.params = plant_unit_params(v)
         self.integrator = Integrator(self.params, v["integrator"], v["rtol"], v["atol"],
                                      v["max_substep"], v["rk6_max_substep"])
-        self.x = np.array([v[n + "_start"] for n in STATE_NAMES], dtype=float)
-        self._publish()
+        self.x = [v[n + "_start"] for n in STATE_NAMES]
+
+    @property
+    def x(self) -> np.ndarray:
+        """The plant state (20,) in the order of STATE_NAMES: a view of y[:N_X]."""
+        return self.y[:N_X]
+
+    @x.setter
+    def x(self, x) -> None:
+        self.y[:N_X] = x
+        self._derived = False
 
     def compute_initial_outputs(self) -> None:
         pass
-
-    def _publish(self) -> None:
-        self.y[:N_X] = self.x
-        self._derived = False
 
     def refresh_outputs(self) -> None:
         if not self._derived:
@@ -48,12 +54,13 @@ class PlantUnit(Unit):
         self._derived = False
 
     def step(self, t: float, h: float) -> None:
+        x = self.y[:N_X]
         try:
-            self.x = self.integrator.advance(self.x, self.u, h)
+            self.integrator.advance(x, self.u, h, out=x)
         except IntegrationError as exc:
             self.check_inputs()  # a non-finite input is named as such
             raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
-        self._publish()
+        self._derived = False
 
 
 __all__ = ["PlantUnit"]

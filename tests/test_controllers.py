@@ -246,7 +246,7 @@ def test_without_the_new_parameters_the_units_compute_what_they_did():
     x = plant.INITIAL_STATE + RNG.normal(0, 1e-2, 20)
     assert fast.history.shape == (0, 3)
     y = np.empty(4)
-    fast.sample(x, 1.0, np.array([2.0, -1.0]), 1e-3, y)
+    fast.sample(np.concatenate([[1.0, 2.0, -1.0], x]), 1e-3, y)
     np.testing.assert_array_equal(y, np.concatenate(fast.output(x, 1.0, np.array([2.0, -1.0]))))
     slow = SlowController(SlowParams())
     inp = random_slow_inputs()

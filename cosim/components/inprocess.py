@@ -75,7 +75,7 @@ class UnitComponent:
             return
         if self._refresh:
             unit.refresh_outputs()
-        unit.y.take(self._outputs, out=self._out)
+        unit.y.take(self._outputs, out=self._out, mode="clip")
 
     def exit_initialization(self) -> None:
         self._initializing = False

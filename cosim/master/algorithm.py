@@ -213,7 +213,7 @@ class Master:
         given: initialization) and set them."""
         if port.gather is not None:
             if done is None:
-                self.bus.take(port.gather, out=port.inbuf)
+                self.bus.take(port.gather, out=port.inbuf, mode="clip")
             else:
                 for i, slot, src in port.sources:
                     if src in done:
@@ -283,11 +283,11 @@ class Master:
         self._stats["largest"] = max(self._stats["largest"], used)
 
     def _step_once(self, t: float, h: float) -> None:
-        take = self.bus.take
+        take = self.bus.take  # mode "clip": the indices are valid, and numpy copies no buffer
         if self.algorithm == "jacobi":
             for gather, inbuf, push, _, _, strings in self._loop:
                 if gather is not None:
-                    take(gather, out=inbuf)
+                    take(gather, out=inbuf, mode="clip")
                     push()
                 if strings:
                     self._copy_strings(strings)
@@ -298,7 +298,7 @@ class Master:
         else:
             for gather, inbuf, push, step, pull, strings in self._loop:
                 if gather is not None:
-                    take(gather, out=inbuf)
+                    take(gather, out=inbuf, mode="clip")
                     push()
                 if strings:
                     self._copy_strings(strings)
