@@ -1,33 +1,123 @@
-"""Closed-loop and co-simulation benchmark (run by hand, not in CI).
+"""Closed-loop and co-simulation benchmark (run by hand; the README's speed table comes from it).
 
-    python bench/bench_cosim.py [--repeat 3]
+    python bench/bench_cosim.py [--repeat 3] [--quick]
 
-For the paper scenario (scenarios/paper-ilrci.toml: 20 s at a 1 ms step, 20 000 macro steps)
-it prints the wall time of the master loop (``summary["wall_time_s"]``, best of --repeat) in the
-direct engine (the three units in-process) and through the three FMUs on fmpy, for both plant
-integrators; the cost of one macro step and what the FMUs add per step and per FMU; and the
-master's own overhead per step, measured with do-nothing components of the same shape.
+On the paper scenario (scenarios/paper-ilrci.toml: 20 s at a 1 ms step, 20 000 macro steps, the
+default rk6 plant integrator) it prints:
+
+1. the master's wall time (``summary["wall_time_s"]``, best of --repeat) in the direct engine (the
+   three units in-process) and through the three FMUs on fmpy, per run and per macro step, and
+   what the FMUs add per step;
+2. where a macro step goes, per part (each component's step, its exchange with the bus, the
+   finiteness check, the recording), in both engines;
+3. the master's own overhead per step, with do-nothing components of the same shape, wiring and
+   recording;
+4. libcosim (libcosimpy, in a fresh process) and our master side by side on the same FMUs: the
+   scenario exported as SSP (Jacobi, as `flexrobot export --ssp` writes it) and run by each.
+
+``--quick`` runs 0.2 s of simulated time, once, to check that the script works (tests/test_bench.py).
 """
 
+from __future__ import annotations
+
 import argparse
+import importlib.util
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from flexrobot.contract import catalogue
-from flexrobot.cosim import Master, ensure_fmus, load_scenario, run_scenario
+from flexrobot.cosim import Master, ensure_fmus, load_scenario, make_components, run_scenario
+from flexrobot.cosim.scenario.ssp import export_ssp
 
-PAPER = Path(__file__).parents[1] / "scenarios" / "paper-ilrci.toml"
+PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper-ilrci.toml"
+GOALS = {"direct": 0.4, "fmpy": 1.0}  #: s of master wall time for the 20 s paper scenario
+ENGINES = {"direct": "direct", "fmpy": "FMUs (fmpy)"}
+MARK = "libcosim-seconds"  #: the worker's line among what the FMUs print
 
 
-def best_wall(engine, overrides, repeat, fmu_dir):
+def best_wall(source, overrides, engine, repeat, fmu_dir):
+    """(best master wall time, macro steps) of running the scenario repeat times."""
     walls = []
     for _ in range(repeat):
-        s = run_scenario(PAPER, overrides, engine=engine, fmu_dir=fmu_dir, plots=False)
+        s = run_scenario(source, overrides, engine=engine, fmu_dir=fmu_dir, plots=False, checks=False)
         assert s["completed"], s["stop_reason"]
         walls.append(s["wall_time_s"])
     return min(walls), s["steps"]
+
+
+def whole_runs(overrides, repeat, fmu_dir, full):
+    """Section 1; returns {engine: seconds per step}."""
+    print(f"1. the paper scenario ({PAPER.name}), master wall time, best of {repeat}")
+    per_step = {}
+    for engine, label in ENGINES.items():
+        wall, steps = best_wall(PAPER, overrides, engine, repeat, fmu_dir)
+        per_step[engine] = wall / steps
+        goal = f"   (goal <= {GOALS[engine]} s)" if full else ""
+        print(f"   {label:14s} {wall:7.3f} s  {wall / steps * 1e6:6.1f} us per step{goal}")
+    added = (per_step["fmpy"] - per_step["direct"]) * 1e6
+    print(f"   the three FMUs add {added:.1f} us per step ({added / 3:.1f} per FMU; goal <= 15 for all three)")
+    return per_step
+
+
+def _started(scenario, comps):
+    """A master on the components, set up, wired and initialized as Master.run does it."""
+    m = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
+               record=scenario.record, record_every=scenario.record_every)
+    for name in m.init_order:
+        comps[name].setup(scenario.components[name].parameters, scenario.start_time, scenario.stop_time)
+    m._wire()
+    m._initialize(scenario.start_time)
+    for obs in m.observers:
+        obs.initialized(m, scenario.start_time)
+    return m
+
+
+def part_costs(scenario, comps, n_steps):
+    """{part: us per step} of n_steps Gauss-Seidel macro steps, timed part by part."""
+    m = _started(scenario, comps)
+    clock, take, h = time.perf_counter_ns, m.bus.take, scenario.step_size
+    spent = {}
+    for k in range(n_steps):
+        t = scenario.start_time + k * h
+        for name, (gather, inbuf, push, step, pull, _) in zip(m.order, m._loop):
+            a = clock()
+            if gather is not None:
+                take(gather, out=inbuf, mode="clip")
+                push()
+            b = clock()
+            step(t, h)
+            c = clock()
+            pull()
+            d = clock()
+            spent[f"{name} step"] = spent.get(f"{name} step", 0) + c - b
+            spent[f"{name} exchange"] = spent.get(f"{name} exchange", 0) + b - a + d - c
+        a = clock()
+        m._check(t + h)
+        b = clock()
+        for obs in m.observers:
+            obs.step_complete(m, k, t + h)
+        c = clock()
+        spent["check"] = spent.get("check", 0) + b - a
+        spent["recording"] = spent.get("recording", 0) + c - b
+    for comp in comps.values():
+        comp.terminate()
+    return {part: ns / n_steps / 1e3 for part, ns in spent.items()}
+
+
+def parts(n_steps, fmu_dir):
+    """Section 2."""
+    scenario = load_scenario(PAPER, {"experiment.stop_time": n_steps * 1e-3})
+    costs = {e: part_costs(scenario, make_components(scenario, e, fmu_dir), n_steps) for e in ENGINES}
+    print(f"2. where a macro step goes, us per step over {n_steps} steps (timers add about 0.1 us per part)")
+    print(f"   {'part':18s} {'direct':>8s} {'FMUs':>8s}")
+    for part in costs["direct"]:
+        print(f"   {part:18s} {costs['direct'][part]:8.2f} {costs['fmpy'][part]:8.2f}")
+    print(f"   {'sum':18s} {sum(costs['direct'].values()):8.2f} {sum(costs['fmpy'].values()):8.2f}")
 
 
 class Null:
@@ -64,41 +154,74 @@ class Null:
         pass
 
 
-def master_overhead(repeat):
-    """Seconds per step of the master alone, on the paper scenario's wiring and recording."""
-    sc = load_scenario(PAPER)
+def master_overhead(overrides, repeat):
+    """Section 3: seconds per step of the master alone, on the paper scenario's wiring and recording."""
+    sc = load_scenario(PAPER, overrides)
     comps = {}
     for name, spec in sc.components.items():
         variables = catalogue(spec.fmu)
-        sampler = any(v.depends_on_inputs for v in variables.values())
-        comps[name] = Null(name, variables, sampler)
+        comps[name] = Null(name, variables, any(v.depends_on_inputs for v in variables.values()))
     best = float("inf")
     for _ in range(repeat):
         m = Master(comps, sc.connections, record=sc.record, record_every=sc.record_every)
-        t = time.perf_counter()
-        m.run(sc.start_time, sc.stop_time, sc.step_size, {})
-        best = min(best, time.perf_counter() - t)
-    return best / sc.n_steps
+        r = m.run(sc.start_time, sc.stop_time, sc.step_size, {})
+        best = min(best, r.wall_time_s)
+    print(f"3. the master's own overhead (do-nothing components, the same wiring and recording): "
+          f"{best / sc.n_steps * 1e6:.2f} us per step (goal <= 4)")
+
+
+def libcosim_worker(ssp: str, n_steps: int) -> None:
+    """In a fresh process: libcosim runs the SSP; prints the seconds of its steps after the first
+    (the first one initializes)."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    ex = CosimExecution.from_ssp_file(ssp_path=ssp)
+    if not ex.step(1):
+        raise SystemExit("libcosim: the first step failed")
+    t = time.perf_counter()
+    if not ex.step(n_steps - 1):
+        raise SystemExit("libcosim: a step failed")
+    print(f"{MARK} {time.perf_counter() - t!r}")
+
+
+def side_by_side(overrides, repeat, fmu_dir):
+    """Section 4."""
+    print("4. libcosim and our master on the same FMUs (the scenario exported as SSP, Jacobi)")
+    if importlib.util.find_spec("libcosimpy") is None:
+        print("   skipped: libcosimpy is not installed (pip install libcosimpy)")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = Path(tmp) / "paper.ssp"
+        export_ssp(PAPER, ssp, overrides=overrides, fmu_dir=fmu_dir, emit_warnings=False)
+        ours, steps = best_wall(ssp, {}, "fmpy", repeat, fmu_dir)
+        theirs = float("inf")
+        for _ in range(repeat):
+            out = subprocess.run([sys.executable, __file__, "--libcosim-worker", str(ssp), str(steps)],
+                                 capture_output=True, text=True, check=True)
+            seconds = next(line.split()[1] for line in out.stdout.splitlines() if line.startswith(MARK))
+            theirs = min(theirs, float(seconds) / (steps - 1))
+    ours /= steps
+    print(f"   libcosim {theirs * 1e6:8.1f} us per step")
+    print(f"   ours     {ours * 1e6:8.1f} us per step: {theirs / ours:.1f}x faster (goal >= 5x)")
 
 
 def main():
-    parser = argparse.ArgumentParser()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="0.2 s of simulated time, once")
+    parser.add_argument("--libcosim-worker", nargs=2, metavar=("SSP", "STEPS"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.libcosim_worker:
+        return libcosim_worker(args.libcosim_worker[0], int(args.libcosim_worker[1]))
+    repeat = 1 if args.quick else args.repeat
+    overrides = {"experiment.stop_time": 0.2} if args.quick else {}
     fmu_dir = Path("build/fmus")
     ensure_fmus(fmu_dir)
-    run_scenario(PAPER, {"experiment.stop_time": 0.1}, engine="direct", plots=False)  # warm the caches
-    print(f"paper scenario: {PAPER.name}, best of {args.repeat}, wall time of the master loop")
-    print(f"{'plant integrator':18s} {'direct':>9s} {'FMUs':>9s} {'FMUs/direct':>12s} {'direct us/step':>15s} {'FMUs add us/step':>17s}")
-    for integrator in ("rk4", "dopri5"):
-        ov = {"plant.integrator": integrator}
-        direct, steps = best_wall("direct", ov, args.repeat, fmu_dir)
-        fmus, _ = best_wall("fmpy", ov, args.repeat, fmu_dir)
-        added = (fmus - direct) / steps * 1e6
-        print(f"{integrator:18s} {direct:8.2f}s {fmus:8.2f}s {fmus / direct:12.2f} "
-              f"{direct / steps * 1e6:15.1f} {added:10.1f} ({added / 3:.1f} per FMU)")
-    print(f"master overhead (do-nothing components, same wiring and recording): "
-          f"{master_overhead(args.repeat) * 1e6:.1f} us per step")
+    run_scenario(PAPER, {"experiment.stop_time": 0.1}, engine="direct", plots=False)  # compile, warm caches
+    whole_runs(overrides, repeat, fmu_dir, full=not args.quick)
+    parts(200 if args.quick else 5000, fmu_dir)
+    master_overhead(overrides, repeat)
+    side_by_side(overrides, repeat, fmu_dir)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,9 @@ import functools
 import hashlib
 import pickle
 import sys
+import threading
 import traceback
+import weakref
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -37,6 +39,15 @@ BUNDLED_PACKAGES = ("contract", "plant", "controllers", "fmus")
 FAILED_VARIABLE = "fmu_failed"
 #: pythonfmu's variable class of each declared type (an Enumeration is an Integer there)
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String, "Enumeration": Integer}
+#: thread id -> the slave last created on that thread (a weak reference), for the native loader
+_CREATED: dict = {}
+
+
+def created_slave():
+    """The slave last created on this thread, once (then None): the native loader takes it right
+    after pythonfmu instantiated it, for its fast fmi2SetReal and fmi2GetReal (cosim/native)."""
+    ref = _CREATED.pop(threading.get_ident(), None)
+    return ref() if ref is not None else None
 
 
 def code_hash(package_dirs) -> str:
@@ -82,6 +93,7 @@ class UnitSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _CREATED[threading.get_ident()] = weakref.ref(self)
         self.unit = unit = self.UNIT()
         self._names = [v.name for v in self.UNIT.VARIABLES]  # by value reference
         # value reference -> ("u" | "y", index) for inputs and outputs: the arrays of the hot path
@@ -118,15 +130,21 @@ class UnitSlave(Fmi2Slave):
         """Run action(); on any exception log it and return False. ``what`` names the action
         (a string, or a callable that makes it: formatted only when there is something to say)."""
         if self.failure is not None:
-            self.log(f"{_text(what)} refused: {self.failure}".replace("%", "%%"), Fmi2Status.discard)
-            return False
+            return self._refuse(what)
         try:
             action()
             return True
         except Exception as exc:  # noqa: BLE001 - nothing may reach the host (fmi2Fatal)
-            detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            self._fail(f"{_text(what)} failed: {detail}")
-            return False
+            return self._failed(what, exc)
+
+    def _refuse(self, what) -> bool:
+        self.log(f"{_text(what)} refused: {self.failure}".replace("%", "%%"), Fmi2Status.discard)
+        return False
+
+    def _failed(self, what, exc) -> bool:
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        self._fail(f"{_text(what)} failed: {detail}")
+        return False
 
     # ---- values ---------------------------------------------------------------------------------
     def _set_value(self, name, value) -> None:
@@ -154,7 +172,7 @@ class UnitSlave(Fmi2Slave):
             return plan
 
     # The hot path of every co-simulation step: inputs and outputs straight from the unit's arrays.
-    def get_real(self, vrs):
+    def _reals(self, vrs) -> np.ndarray:
         if self._initializing:
             self.unit.outputs_in_initialization()
         plan = self._plan(vrs)
@@ -162,8 +180,11 @@ class UnitSlave(Fmi2Slave):
             array, index, refresh = plan
             if refresh:
                 self.unit.refresh_outputs()
-            return array[index].tolist()
-        return [float(self._get_any(vr)) for vr in vrs]
+            return array[index]
+        return np.array([float(self._get_any(vr)) for vr in vrs])
+
+    def get_real(self, vrs):
+        return self._reals(vrs).tolist()
 
     def set_real(self, vrs, values):
         plan = self._plan(vrs)
@@ -173,6 +194,14 @@ class UnitSlave(Fmi2Slave):
             self.unit.stale = True
         else:
             self._set_any(vrs, values)
+
+    # The same from the native loader: a tuple of value references and the host's array of C
+    # doubles as a memoryview of bytes.
+    def get_real_buffer(self, vrs: tuple, out: memoryview) -> None:
+        out.cast("d")[:] = self._reals(vrs)
+
+    def set_real_buffer(self, vrs: tuple, values: memoryview) -> None:
+        self.set_real(vrs, values.cast("d"))
 
     def _get_any(self, vr):
         if vr == len(self._names):
@@ -214,8 +243,14 @@ class UnitSlave(Fmi2Slave):
         self._guard(lambda: self.unit.initialize(self.start_time), "initialization")
 
     def do_step(self, current_time, step_size) -> bool:
-        return self._guard(lambda: self.unit.do_step(current_time, step_size),
-                           lambda: f"step at t = {current_time:.9g} s")
+        # _guard written out: the call of every step makes no closures
+        if self.failure is not None:
+            return self._refuse(lambda: f"step at t = {current_time:.9g} s")
+        try:
+            self.unit.do_step(current_time, step_size)
+            return True
+        except Exception as exc:  # noqa: BLE001 - nothing may reach the host (fmi2Fatal)
+            return self._failed(lambda: f"step at t = {current_time:.9g} s", exc)
 
     def _get_fmu_state(self):
         return {"unit": self.unit.get_state(), "failure": self.failure, "start": self.start_time}

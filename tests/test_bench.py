@@ -14,6 +14,9 @@ BENCH = Path(__file__).resolve().parent.parent / "bench"
                         "rk6, one step per 1 ms (default)", "dopri5", "rk4"]),
     ("integrators.py", ["rk6, 1 per 1 ms", "vern7, 1 per 1 ms", "dop853, 1 per 1 ms",
                         "dopri5, rtol 1e-09"]),
+    ("bench_cosim.py", ["1. the paper scenario", "the three FMUs add", "2. where a macro step goes",
+                        "plant step", "fast exchange", "recording", "3. the master's own overhead",
+                        "4. libcosim and our master", "libcosim", "x faster"]),
 ])
 def test_bench_script_runs_quick(script, expected):
     proc = subprocess.run([sys.executable, str(BENCH / script), "--quick"], capture_output=True,

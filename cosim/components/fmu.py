@@ -146,21 +146,28 @@ def _start(v):
 _HELD: dict[Path, ctypes.PyDLL] = {}
 
 
+def _raw_args(vrs) -> tuple:
+    """(value references, their number, a buffer for the values): ready-made arguments of a raw
+    fmi2GetReal or fmi2SetReal after the instance."""
+    n = len(vrs)
+    return (fmi2.fmi2ValueReference * n)(*vrs), ctypes.c_size_t(n), (fmi2.fmi2Real * n)()
+
+
 def _hot_functions(unzipdir: Path, md, dll):
-    """fmi2SetReal, fmi2GetReal and fmi2DoStep called with the GIL held (ctypes.PyDLL), with
-    fmpy's argument types. Through fmpy's CDLL every call releases the GIL and a pythonfmu FMU
-    takes it back at once: tens of microseconds a call, more on a busy machine; for an FMU that
-    does not run Python, holding it only keeps other Python threads waiting during the call."""
+    """fmi2SetReal, fmi2GetReal and fmi2DoStep called with the GIL held (ctypes.PyDLL). Through
+    fmpy's CDLL every call releases the GIL and a pythonfmu FMU takes it back at once: tens of
+    microseconds a call, more on a busy machine; for an FMU that does not run Python, holding it
+    only keeps other Python threads waiting during the call. The set and get functions declare no
+    argument types: they are called with ready-made ctypes arguments, which ctypes then passes as
+    they are (converting four arguments costs more than the call itself)."""
     binary = unzipdir / "binaries" / fmpy_platform / (md.coSimulation.modelIdentifier + sharedLibraryExtension)
     lib = _HELD.get(binary)
     if lib is None:
         lib = _HELD[binary] = ctypes.PyDLL(str(binary))
-    out = []
-    for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"):
-        fn, model = getattr(lib, name), getattr(dll, name)
-        fn.argtypes, fn.restype = model.argtypes, model.restype
-        out.append(fn)
-    return out
+    set_real, get_real, do_step = lib["fmi2SetReal"], lib["fmi2GetReal"], lib["fmi2DoStep"]
+    set_real.restype = get_real.restype = dll.fmi2SetReal.restype
+    do_step.argtypes, do_step.restype = dll.fmi2DoStep.argtypes, dll.fmi2DoStep.restype
+    return set_real, get_real, do_step
 
 
 class FMUComponent:
@@ -226,7 +233,7 @@ class FMUComponent:
             vrs, idx = groups.setdefault("Integer" if v.type == "Enumeration" else v.type, ([], []))
             vrs.append(v.valueReference)
             idx.append(i)
-        return [(t, vrs, idx) for t, (vrs, idx) in groups.items()]
+        return [(t, vrs, idx, _raw_args(vrs) if t == "Real" else None) for t, (vrs, idx) in groups.items()]
 
     def _fmi(self, name, value):
         """An Enumeration value given by its item's name as the item's value."""
@@ -237,7 +244,7 @@ class FMUComponent:
         fmu = self.fmu
         setters = {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
                    "Boolean": (fmu.setBoolean, bool), "String": (fmu.setString, str)}
-        for type_, vrs, idx in self._groups(names):
+        for type_, vrs, idx, _ in self._groups(names):
             setter, conv = setters[type_]
             self._call("set" + type_, setter, vrs, [conv(self._fmi(names[i], values[i])) for i in idx])
 
@@ -246,7 +253,14 @@ class FMUComponent:
         getters = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Boolean": fmu.getBoolean,
                    "String": fmu.getString}
         out = [0.0] * len(names)
-        for type_, vrs, idx in self._groups(names):
+        for type_, vrs, idx, raw in self._groups(names):
+            if raw is not None:  # Reals (the recorder's case): the raw call, as at a step
+                if self._dead:
+                    self._alive("getReal")
+                self._status("getReal", self._raw_get(self._ctypes_comp, *raw))
+                for i, v in zip(idx, raw[2]):
+                    out[i] = v
+                continue
             for i, v in zip(idx, self._call("get" + type_, getters[type_], vrs)):
                 out[i] = v.decode() if isinstance(v, bytes) else (v if type_ == "String" else float(v))
         return out
@@ -267,6 +281,7 @@ class FMUComponent:
                                  + (f": {detail}" if detail else "")) from exc
         self._raw_set, self._raw_get, self._raw_step = _hot_functions(self.unzipdir, md, self.fmu.dll)
         self._comp = self.fmu.component
+        self._ctypes_comp = ctypes.c_void_p(self._comp)
         self._call("setupExperiment", self.fmu.setupExperiment, None, t0, None)
         self._start = dict(start_values)
         if start_values:
@@ -284,18 +299,20 @@ class FMUComponent:
         if not reals:
             self._inbuf = inbuf
             return inbuf
-        self._in_vrs = (fmi2.fmi2ValueReference * n_in)(*[self._vars[n].valueReference for n in inputs])
-        self._in_vals = (fmi2.fmi2Real * n_in)(*inbuf)
-        self._out_vrs = (fmi2.fmi2ValueReference * n_out)(*[self._vars[n].valueReference for n in outputs])
-        self._out_ptr = out.ctypes.data_as(ctypes.POINTER(fmi2.fmi2Real))
-        self._n_in, self._n_out = n_in, n_out
-        return np.ctypeslib.as_array(self._in_vals) if n_in else inbuf
+        comp = self._ctypes_comp
+        in_vrs, in_n, in_vals = _raw_args([self._vars[n].valueReference for n in inputs])
+        in_vals[:] = inbuf.tolist()
+        self._set_args = (comp, in_vrs, in_n, in_vals)
+        out_vrs, out_n, _ = _raw_args([self._vars[n].valueReference for n in outputs])
+        self._get_args = (comp, out_vrs, out_n, out.ctypes.data_as(ctypes.POINTER(fmi2.fmi2Real)))
+        return np.ctypeslib.as_array(in_vals) if n_in else inbuf
 
     def push_inputs(self) -> None:
         if not self._fast:
             return self.set(self._in_names, self._inbuf.tolist())
-        self._alive("setReal")
-        status = self._raw_set(self._comp, self._in_vrs, self._n_in, self._in_vals)
+        if self._dead:
+            self._alive("setReal")
+        status = self._raw_set(*self._set_args)
         if status > 1:
             self._status("setReal", status)
 
@@ -305,8 +322,9 @@ class FMUComponent:
         if not self._fast:
             self._out[:] = self.get(self._out_names)
             return
-        self._alive("getReal")
-        status = self._raw_get(self._comp, self._out_vrs, self._n_out, self._out_ptr)
+        if self._dead:
+            self._alive("getReal")
+        status = self._raw_get(*self._get_args)
         if status > 1:
             self._status("getReal", status)
 
@@ -315,7 +333,8 @@ class FMUComponent:
 
     def do_step(self, t: float, h: float) -> None:
         self._t = t
-        self._alive("doStep")
+        if self._dead:
+            self._alive("doStep")
         status = self._raw_step(self._comp, t, h, fmi2.fmi2True)
         if status > 1:
             self._status("doStep", status)

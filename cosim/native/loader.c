@@ -16,6 +16,15 @@
  * (load_pythonfmu) and when an instance is freed with messages queued (fmi2FreeInstance), and
  * ends a refused initialization with fmi2Error, which pythonfmu cannot return
  * (fmi2ExitInitializationMode).
+ *
+ * And it is the fast path of fmi2SetReal and fmi2GetReal, the calls of every co-simulation step:
+ * pythonfmu builds a Python list of value references and one of values element by element with
+ * Py_BuildValue, looks the method up by name and rebuilds four strings for its log queue at each
+ * call, several microseconds per call. For a flexrobot slave this loader calls the slave's
+ * set_real_buffer / get_real_buffer with a cached tuple of the value references and the host's
+ * array itself (a memoryview), and lets pythonfmu deliver the log messages only when there are
+ * some; fmi2DoStep likewise calls the slave's do_step itself. What the slave does and returns
+ * is unchanged.
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -295,6 +304,181 @@ static void read_failed_vr(const char *resources) {
     failed_vr = value[0] ? strtol(value, NULL, 10) : -1;
 }
 
+/* ---- the fast path of fmi2SetReal, fmi2GetReal and fmi2DoStep -------------------------------- */
+
+typedef struct _object PyObject;  /* used through the C API's functions only: no Python.h */
+#define PyBUF_READ 0x100
+#define PyBUF_WRITE 0x200
+
+static struct {
+    int (*ensure)(void);
+    void (*release)(int);
+    PyObject *(*import)(const char *);
+    PyObject *(*getattr)(PyObject *, const char *);
+    PyObject *(*call)(PyObject *, ...);
+    PyObject *(*tuple)(ssize_t);
+    int (*set_item)(PyObject *, ssize_t, PyObject *);
+    PyObject *(*from_vr)(unsigned long);
+    PyObject *(*from_double)(double);
+    int (*is_true)(PyObject *);
+    PyObject *(*memory)(char *, ssize_t, int);
+    ssize_t (*size)(PyObject *);
+    void (*decref)(PyObject *);
+    void (*clear)(void);
+} py;  /* py.clear is set last: the API is resolved */
+
+/* The value references of the last call, and their tuple. */
+typedef struct { PyObject *tuple; fmi2ValueReference *vrs; size_t n; } Key;
+
+/* An instance as the host holds it: pythonfmu's, and the slave's fast path (slave NULL: none),
+ * with the end of the last successful step, which pythonfmu keeps for the steps it makes. */
+typedef struct {
+    fmi2Component real;
+    PyObject *slave, *set, *get, *step, *queue;
+    Key set_key, get_key;
+    fmi2Real last_successful_time;
+} Instance;
+
+#define REAL(c) (((Instance *)(c))->real)
+
+static void resolve_python_api(void) {
+#define API(field, name) *(void **)&py.field = dlsym(RTLD_DEFAULT, name); if (!py.field) return;
+    API(ensure, "PyGILState_Ensure") API(release, "PyGILState_Release")
+    API(import, "PyImport_ImportModule") API(getattr, "PyObject_GetAttrString")
+    API(call, "PyObject_CallFunctionObjArgs") API(tuple, "PyTuple_New") API(set_item, "PyTuple_SetItem")
+    API(from_vr, "PyLong_FromUnsignedLong") API(from_double, "PyFloat_FromDouble")
+    API(is_true, "PyObject_IsTrue") API(memory, "PyMemoryView_FromMemory")
+    API(size, "PyList_Size") API(decref, "Py_DecRef") API(clear, "PyErr_Clear")
+#undef API
+}
+
+static void drop(PyObject **o) {
+    if (*o) py.decref(*o);
+    *o = NULL;
+}
+
+static void drop_key(Key *k) {
+    drop(&k->tuple);
+    free(k->vrs);
+    k->vrs = NULL;
+    k->n = 0;
+}
+
+/* The slave pythonfmu has just created on this thread, if it is a flexrobot slave; GIL held. */
+static void attach(Instance *inst) {
+    PyObject *adapter = py.import("flexrobot.fmus.adapter");
+    PyObject *take = adapter ? py.getattr(adapter, "created_slave") : NULL;
+    PyObject *slave = take ? py.call(take, NULL) : NULL;
+    if (adapter) py.decref(adapter);
+    if (take) py.decref(take);
+    if (slave) {
+        inst->set = py.getattr(slave, "set_real_buffer");
+        inst->get = py.getattr(slave, "get_real_buffer");
+        inst->step = py.getattr(slave, "do_step");
+        inst->queue = py.getattr(slave, "log_queue");
+    }
+    if (!slave || !inst->set || !inst->get || !inst->step || !inst->queue) {  /* not ours: all forwarded */
+        drop(&inst->set);
+        drop(&inst->get);
+        drop(&inst->step);
+        drop(&inst->queue);
+        drop(&slave);
+        py.clear();
+    }
+    inst->slave = slave;
+}
+
+static void detach(Instance *inst) {
+    drop(&inst->slave);
+    drop(&inst->set);
+    drop(&inst->get);
+    drop(&inst->step);
+    drop(&inst->queue);
+    drop_key(&inst->set_key);
+    drop_key(&inst->get_key);
+}
+
+/* The tuple of the value references (the last one again if they are the same); GIL held. */
+static PyObject *key_for(Key *k, const fmi2ValueReference vr[], size_t n) {
+    if (k->tuple && k->n == n && memcmp(k->vrs, vr, n * sizeof *vr) == 0) return k->tuple;
+    drop_key(k);
+    PyObject *t = py.tuple((ssize_t)n);
+    fmi2ValueReference *copy = malloc(n * sizeof *vr);
+    if (!t || !copy) {
+        if (t) py.decref(t);
+        free(copy);
+        return NULL;
+    }
+    for (size_t i = 0; i < n; i++) py.set_item(t, (ssize_t)i, py.from_vr(vr[i]));
+    memcpy(copy, vr, n * sizeof *vr);
+    k->n = n;
+    k->tuple = t;
+    k->vrs = copy;
+    return t;
+}
+
+/* method(key, memoryview of the values); 0 when it returned, -1 (nothing raised any more) when
+ * it raised or could not be called: the caller then forwards the call to pythonfmu, which reports
+ * it as it always does. Queued log messages are delivered by pythonfmu's own logger. */
+static int fast_call(Instance *inst, PyObject *method, Key *k, const fmi2ValueReference vr[], size_t n,
+                     const fmi2Real *values, int flags) {
+    int gil = py.ensure();
+    PyObject *key = key_for(k, vr, n);
+    PyObject *view = key ? py.memory((char *)values, (ssize_t)(n * sizeof *values), flags) : NULL;
+    PyObject *done = view ? py.call(method, key, view, NULL) : NULL;
+    if (view) py.decref(view);
+    if (done) py.decref(done);
+    else py.clear();
+    ssize_t queued = py.size(inst->queue);
+    py.release(gil);
+    if (done && queued > 0) real.GetReal(inst->real, NULL, 0, NULL);  /* any call delivers them */
+    return done ? 0 : -1;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    Instance *inst = c;
+    if (inst->slave && n && !fast_call(inst, inst->set, &inst->set_key, vr, n, v, PyBUF_READ)) return fmi2OK;
+    return real.SetReal(inst->real, vr, n, v);
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    Instance *inst = c;
+    if (inst->slave && n && !fast_call(inst, inst->get, &inst->get_key, vr, n, v, PyBUF_WRITE)) return fmi2OK;
+    return real.GetReal(inst->real, vr, n, v);
+}
+
+/* pythonfmu's fmi2DoStep: do_step(t, h) true is fmi2OK, false fmi2Discard. */
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    Instance *inst = c;
+    if (inst->slave) {
+        int gil = py.ensure();
+        PyObject *at = py.from_double(t), *size = py.from_double(h);
+        PyObject *done = at && size ? py.call(inst->step, at, size, NULL) : NULL;
+        int ok = done ? py.is_true(done) : -1;
+        drop(&at);
+        drop(&size);
+        drop(&done);
+        if (ok < 0) py.clear();
+        ssize_t queued = py.size(inst->queue);
+        py.release(gil);
+        if (ok >= 0) {
+            if (queued > 0) real.GetReal(inst->real, NULL, 0, NULL);
+            inst->last_successful_time = ok ? t + h : t;
+            return ok ? fmi2OK : fmi2Discard;
+        }
+    }
+    fmi2Status status = real.DoStep(inst->real, t, h, no_prior);
+    real.GetRealStatus(inst->real, fmi2LastSuccessfulTime, &inst->last_successful_time);
+    return status;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
+    Instance *inst = c;
+    if (kind != fmi2LastSuccessfulTime) return real.GetRealStatus(inst->real, kind, value);
+    *value = inst->last_successful_time;
+    return fmi2OK;
+}
+
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
@@ -315,14 +499,32 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         report(functions, name, failure);
         return NULL;
     }
+    if (!py.clear) resolve_python_api();  /* Python runs now */
     read_failed_vr(resources);
     snprintf(uri, sizeof uri, "file://%s", resources);  /* pythonfmu decodes no escape but %20 */
     fmi2Component c = real.Instantiate(name, type, guid, uri, functions, visible, loggingOn);
-    if (!c && started[0]) {
-        snprintf(why, sizeof why, "the FMU runs on Python %s: if a module is missing there, %s", started, HINT);
-        report(functions, name, why);
+    if (!c) {
+        if (started[0]) {
+            snprintf(why, sizeof why, "the FMU runs on Python %s: if a module is missing there, %s", started, HINT);
+            report(functions, name, why);
+        }
+        return NULL;
     }
-    return c;
+    Instance *inst = calloc(1, sizeof *inst);
+    if (!inst) {
+        real.GetReal(c, NULL, 0, NULL);
+        real.FreeInstance(c);
+        report(functions, name, "out of memory");
+        return NULL;
+    }
+    inst->real = c;
+    real.GetRealStatus(c, fmi2LastSuccessfulTime, &inst->last_successful_time);  /* NaN */
+    if (py.clear) {
+        int gil = py.ensure();
+        attach(inst);
+        py.release(gil);
+    }
+    return inst;
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -332,55 +534,71 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
  * the messages still queued (logged in the slave's __init__, with no call since) through the
  * deleted logger: a segfault. Any call drains the queue; reading no values has no effect. */
 void fmi2FreeInstance(fmi2Component c) {
-    if (!c) return;
-    real.GetReal(c, NULL, 0, NULL);
-    real.FreeInstance(c);
+    Instance *inst = c;
+    if (!inst) return;
+    if (inst->slave) {
+        int gil = py.ensure();
+        detach(inst);
+        py.release(gil);
+    }
+    real.GetReal(inst->real, NULL, 0, NULL);
+    real.FreeInstance(inst->real);
+    free(inst);
+}
+
+/* pythonfmu's reset creates a new slave: the fast path follows it. */
+fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *inst = c;
+    fmi2Status status = real.Reset(inst->real);
+    if (py.clear) {
+        int gil = py.ensure();
+        detach(inst);
+        attach(inst);
+        py.release(gil);
+    }
+    return status;
 }
 
 /* A refused parameter (logged by the slave) ends initialization with fmi2Error, so that every
  * host reports it at once instead of running on to a Discard at the first step. */
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    fmi2Status status = real.ExitInitializationMode(c);
+    fmi2Status status = real.ExitInitializationMode(REAL(c));
     fmi2ValueReference vr = (fmi2ValueReference)failed_vr;
     fmi2Boolean failed = fmi2False;
-    if (status <= fmi2Warning && failed_vr >= 0 && real.GetBoolean(c, &vr, 1, &failed) == fmi2OK && failed)
+    if (status <= fmi2Warning && failed_vr >= 0 && real.GetBoolean(REAL(c), &vr, 1, &failed) == fmi2OK && failed)
         return fmi2Error;
     return status;
 }
 
+/* every other call: pythonfmu's, on its instance (REAL(c), the first argument) */
 #define FORWARD(name, params, args) \
     fmi2Status fmi2##name params { return real.name args; }
-FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (c, on, n, cat))
+FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (REAL(c), on, n, cat))
 FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
-                          fmi2Boolean stop_defined, fmi2Real stop), (c, tol_defined, tol, start, stop_defined, stop))
-FORWARD(EnterInitializationMode, (fmi2Component c), (c))
-FORWARD(Terminate, (fmi2Component c), (c))
-FORWARD(Reset, (fmi2Component c), (c))
-FORWARD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
-FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
-FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
-FORWARD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
-FORWARD(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (c, vr, n, v))
-FORWARD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (c, vr, n, v))
-FORWARD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (c, vr, n, v))
-FORWARD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (c, vr, n, v))
-FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
-FORWARD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
-FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (c, s, b, size))
-FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (c, b, size, s))
+                          fmi2Boolean stop_defined, fmi2Real stop), (REAL(c), tol_defined, tol, start, stop_defined, stop))
+FORWARD(EnterInitializationMode, (fmi2Component c), (REAL(c)))
+FORWARD(Terminate, (fmi2Component c), (REAL(c)))
+FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (REAL(c), vr, n, v))
+FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (REAL(c), vr, n, v))
+FORWARD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (REAL(c), vr, n, v))
+FORWARD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (REAL(c), vr, n, v))
+FORWARD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (REAL(c), vr, n, v))
+FORWARD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (REAL(c), vr, n, v))
+FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
+FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (REAL(c), s))
+FORWARD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
+FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (REAL(c), s, size))
+FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (REAL(c), s, b, size))
+FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (REAL(c), b, size, s))
 FORWARD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                    const fmi2ValueReference z[], size_t nz, const fmi2Real du[], fmi2Real dz[]),
-        (c, u, nu, z, nz, du, dz))
+        (REAL(c), u, nu, z, nz, du, dz))
 FORWARD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                  const fmi2Integer order[], const fmi2Real v[]), (c, vr, n, order, v))
+                                  const fmi2Integer order[], const fmi2Real v[]), (REAL(c), vr, n, order, v))
 FORWARD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                   const fmi2Integer order[], fmi2Real v[]), (c, vr, n, order, v))
-FORWARD(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior), (c, t, h, no_prior))
-FORWARD(CancelStep, (fmi2Component c), (c))
-FORWARD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
-FORWARD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
-FORWARD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
-FORWARD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
-FORWARD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
+                                   const fmi2Integer order[], fmi2Real v[]), (REAL(c), vr, n, order, v))
+FORWARD(CancelStep, (fmi2Component c), (REAL(c)))
+FORWARD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (REAL(c), k, v))
+FORWARD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (REAL(c), k, v))
+FORWARD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (REAL(c), k, v))
+FORWARD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (REAL(c), k, v))
