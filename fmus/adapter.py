@@ -206,6 +206,9 @@ class UnitSlave(Fmi2Slave):
     def _get_any(self, vr):
         if vr == len(self._names):
             return self.failure is not None
+        if not 0 <= vr < len(self._names):
+            self._fail(f"get of unknown value reference {vr} refused")
+            return 0
         try:
             return self.unit.fmi_value(self._names[vr])
         except Exception as exc:  # noqa: BLE001 - never raise into the host

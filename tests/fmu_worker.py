@@ -182,6 +182,82 @@ def probe_fmpy(fmu_dir):
     return out
 
 
+def _step_calls(unzip, name):
+    """The plant FMU through one call sequence of the hot path and around it: each call's status,
+    values and the log messages it caused."""
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
+
+    md = read_model_description(str(Path(unzip) / "modelDescription.xml"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier="FlexibleSpaceRobot",
+                    instanceName=name)
+    log = _LOG.setdefault(name, [])
+    calls = []
+
+    def call(what, fn, *args):
+        before = len(log)
+        try:
+            value, status = fn(*args), "ok"
+        except FMICallException as exc:
+            value, status = None, exc.status
+        if isinstance(value, (list, tuple)):
+            value = [float(v) for v in value]
+        calls.append([what, status, value, log[before:]])
+
+    ins = [vr["tau_0"], vr["tau_m1"], vr["tau_m2"]]
+    outs = [vr[n] for n in ("q_0", "delta_11", "dq_m1", "sigma_1", "E_total")]
+
+    def run(k0, n):
+        for k in range(k0, k0 + n):
+            call("setReal", fmu.setReal, ins, [0.2, 0.3 * np.sin(0.1 * k), -0.1])
+            call("doStep", fmu.doStep, k * H, H)
+            call("getReal", fmu.getReal, outs)
+            call("lastSuccessfulTime", fmu.getRealStatus, fmi2LastSuccessfulTime)
+
+    fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    call("setReal start", fmu.setReal, [vr["delta_11_start"]], [0.01])
+    fmu.enterInitializationMode()
+    call("getReal in initialization", fmu.getReal, [vr["delta_11"], vr["E_total"]])
+    fmu.exitInitializationMode()
+    call("getReal mixed", fmu.getReal, [vr["tau_m1"], vr["q_0"], vr["k_b"]])
+    run(0, 5)
+    call("setReal nan", fmu.setReal, [vr["tau_m1"]], [float("nan")])
+    call("doStep nan", fmu.doStep, 5 * H, H)
+    call("lastSuccessfulTime after discard", fmu.getRealStatus, fmi2LastSuccessfulTime)
+    call("setReal unknown", fmu.setReal, [9999], [1.0])
+    call("getReal unknown", fmu.getReal, [9999])
+    call("doStep refused", fmu.doStep, 5 * H, H)
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    run(0, 3)
+    fmu.terminate()
+    fmu.freeInstance()
+    return calls
+
+
+def probe_step_calls(fmu_dir):
+    """The plant FMU with its binary (the loader, whose fast path makes the calls of a step) and
+    with pythonfmu's binary alone in its place, through the same calls (_step_calls)."""
+    import shutil
+    from fmpy import extract
+
+    ours = Path(extract(str(Path(fmu_dir) / "FlexibleSpaceRobot.fmu")))
+    binaries = ours / "binaries" / "linux64"
+    out = {"loader": (binaries / "FlexibleSpaceRobot.pythonfmu.so").exists()}
+    out["ours"] = _step_calls(ours, "ours")
+    if out["loader"]:
+        plain = Path(str(ours) + "-pythonfmu")
+        shutil.copytree(ours, plain)
+        shutil.copy(binaries / "FlexibleSpaceRobot.pythonfmu.so", plain / "binaries" / "linux64" / "FlexibleSpaceRobot.so")
+        out["pythonfmu"] = _step_calls(plain, "pythonfmu")
+    return out
+
+
 def probe_refused(fmu_dir):
     """A value the plant refuses, in fmpy's simulate_fmu."""
     from fmpy import simulate_fmu

@@ -108,6 +108,28 @@ def test_refused_value_is_reported_by_fmpy_simulate_and_libcosim(run_worker, fmu
     assert "Model error: initialization failed" in proc.stderr and "k_b = -500.0 must be a finite positive number" in proc.stderr
 
 
+def test_loader_makes_the_step_calls_as_pythonfmu_does(run_worker):
+    """The native loader calls the slave itself at setReal, getReal and doStep: statuses, values
+    (bitwise) and log messages are pythonfmu's, around the hot path too (initialization, mixed and
+    unknown value references, a Discard, fmi2LastSuccessfulTime, reset)."""
+    out = run_worker("step_calls")
+    if not out["loader"]:
+        pytest.skip("the FMUs were built without the native loader (no C compiler)")
+    ours, plain = out["ours"], out["pythonfmu"]
+    assert [c[0] for c in ours] == [c[0] for c in plain]
+    for mine, theirs in zip(ours, plain):
+        assert mine == theirs, (mine, theirs)
+    by_name = {c[0]: c for c in ours}
+    assert by_name["setReal unknown"][3] == ["set of unknown value reference 9999 refused"]
+    assert by_name["getReal unknown"][3] == ["get of unknown value reference 9999 refused"]
+    assert by_name["doStep nan"][1] == 2  # fmi2Discard
+    assert any("tau_m1 = nan is not finite" in m for m in by_name["doStep nan"][3])
+    assert by_name["lastSuccessfulTime after discard"][2] == pytest.approx(5e-3)
+    steps = [c for c in ours if c[0] == "lastSuccessfulTime"]
+    assert [round(c[2] * 1e3) for c in steps] == [1, 2, 3, 4, 5, 1, 2, 3]
+    assert len({tuple(c[2]) for c in ours if c[0] == "getReal"}) == 8  # the plant moved
+
+
 def test_two_instances_of_one_fmu_do_not_interfere(run_worker):
     twins = run_worker("fmpy")["twins"]
     assert twins["together"] == twins["alone"]
