@@ -23,7 +23,7 @@ class UnitComponent:
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values())
         self.can_get_state = True
         self.unit = None
-        self._reads: dict = {}  #: names -> their output indices (or False: not all outputs)
+        self._reads: dict = {}  #: names -> (output indices, refresh first?), or False: not all outputs
         self._t0 = 0.0
         self._initializing = False
 
@@ -36,21 +36,24 @@ class UnitComponent:
         self.unit.time = t0
         self._step = self.unit.step
         self._initializing = True
+        self._lazy_unconnected = False  #: no connected output is lazy (bus_outputs)
 
-    @property
-    def bus_outputs(self):
-        """All the unit's outputs, for the master to give them one part of its bus (see bind);
-        None for a unit with lazy outputs, which would have to compute them at every step."""
-        return self.unit.OUTPUTS if self.unit.LAZY_FROM is None else None
+    def bus_outputs(self, connected):
+        """All the unit's outputs, for the master to give them one part of its bus (see bind),
+        unless a connected output is computed only when read (y[LAZY_FROM:]): then None."""
+        unit = self.unit
+        self._lazy_unconnected = set(connected) <= set(unit.OUTPUTS[:unit.LAZY_FROM])
+        return unit.OUTPUTS if self._lazy_unconnected else None
 
     def bind(self, inputs, outputs, out):
         """Inputs and outputs on the master's arrays: where they are all of the unit's, in order,
-        the unit's own arrays become those (no copy at a step)."""
+        the unit's own arrays become those (no copy at a step; the lazy outputs are then brought
+        up to date in the bus when read, and no connection reads them)."""
         unit = self.unit
         self._out = out
         self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
         self._refresh = unit.needs_refresh(self._outputs)
-        if tuple(outputs) == unit.OUTPUTS and unit.LAZY_FROM is None:
+        if tuple(outputs) == unit.OUTPUTS and (unit.LAZY_FROM is None or self._lazy_unconnected):
             out[:] = unit.y
             unit.y = out
             self._outputs = None
@@ -98,14 +101,19 @@ class UnitComponent:
         if self._initializing:
             unit.outputs_in_initialization()
         key = tuple(names)
-        index = self._reads.get(key)
-        if index is None:  # outputs only: read from the array at once (the recorder's case)
+        plan = self._reads.get(key)
+        if plan is None:  # outputs only: read from the array at once (the recorder's case)
             slots = [unit._SLOT.get(n) for n in names]
-            ok = all(s is not None and s[0] == "y" for s in slots)
-            index = self._reads[key] = np.array([s[1] for s in slots], dtype=np.intp) if ok else False
-        if index is False:
+            if all(s is not None and s[0] == "y" for s in slots):
+                index = np.array([s[1] for s in slots], dtype=np.intp)
+                plan = (index, unit.needs_refresh(index))
+            else:
+                plan = False
+            self._reads[key] = plan
+        if plan is False:
             return [unit.fmi_value(n) for n in names]
-        if unit.needs_refresh(index):
+        index, refresh = plan
+        if refresh:
             unit.refresh_outputs()
         return unit.y[index].tolist()
 

@@ -8,9 +8,9 @@ are observers (:mod:`.observers`).
 Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration) has a
 slot in one float64 array, the *bus*; each component writes its connected outputs into its part
 of the bus (``pull_outputs``) and has its connected inputs gathered from it (``push_inputs``).
-A component that names ``bus_outputs`` (all its outputs, kept in one array: an in-process unit)
-gets a part of the bus for all of them, and its inputs are gathered in the order it declares
-them: it can then compute straight into the bus and read straight from it.
+A component with a ``bus_outputs(connected)`` method (an in-process unit, which keeps all its
+outputs in one array) can ask for a part of the bus for all of them; its inputs are gathered in
+the order it declares them: it can then compute straight into the bus and read straight from it.
 String connections are copied one by one. Gauss-Seidel steps the components in the order of
 :mod:`.coupling`, each on the outputs current just before its step; Jacobi gathers every input
 first, then steps every component, then reads every output. After every step the bus is checked
@@ -181,8 +181,8 @@ class Master:
         for n, comp in comps.items():
             # a component that keeps all its outputs in one array (an in-process unit) gets a
             # part of the bus for all of them, and writes them there itself
-            every = getattr(comp, "bus_outputs", None)
-            if every and set(outputs[n]) <= set(every):
+            every = comp.bus_outputs(outputs[n]) if hasattr(comp, "bus_outputs") else None
+            if every:
                 outputs[n] = list(every)
         offsets, total = {}, 0
         for n in comps:
