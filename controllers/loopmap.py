@@ -92,7 +92,6 @@ class LoopMap:
             k = int(np.prod(shape))
             setattr(owner, n, np.array(X[i:i + k]).reshape(shape))
             i += k
-        self.p._publish()
 
     # ---- one step --------------------------------------------------------------------------
     def step(self, X, t: float = 0.0) -> np.ndarray:

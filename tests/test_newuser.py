@@ -81,7 +81,7 @@ def test_unwritable_results_folder_fails_before_the_run(tmp_path):
 
 @pytest.mark.parametrize("setting,expected", [
     ("slow.Qs_ddelta=-1", "slow.Qs_ddelta (override): -1 is below the minimum 0 declared for Qs_ddelta"),
-    ("plant.integrator=euler", "plant.integrator (override): 'euler' is not a valid Enumeration value (one of dopri5 (1), rk4 (2))"),
+    ("plant.integrator=euler", "plant.integrator (override): 'euler' is not a valid Enumeration value (one of rk6 (1), dopri5 (2), rk4 (3))"),
     ("slow.enable_rc=0", "slow.enable_rc (override): 0 is not a valid Boolean value (true or false)"),
     ("plant.m_0=0", "plant.m_0 (override)"),
     ("plnt.m_0=1", "plnt.m_0 (override): 'plnt' is neither a component nor a section of the scenario (did you mean 'plant'?)"),
