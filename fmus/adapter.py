@@ -196,7 +196,18 @@ class UnitSlave(Fmi2Slave):
             self._set_any(vrs, values)
 
     # The same from the native loader: a tuple of value references and the host's array of C
-    # doubles as a memoryview of bytes.
+    # doubles as a memoryview of bytes. Out of initialization mode the loader copies the values
+    # itself where direct_reals says they are.
+    def direct_reals(self, vrs: tuple, reading) -> tuple | None:
+        """(array, its data address, positions) holding the values at vrs, when they are all
+        inputs or all outputs (read: computed at every step); else None. The unit's arrays are
+        its own for its life (its state is restored into them), so the address stays valid."""
+        plan = self._plan(vrs)
+        if plan is None or (reading and plan[2]):
+            return None
+        array, index, _ = plan
+        return array, array.ctypes.data, tuple(index.tolist())
+
     def get_real_buffer(self, vrs: tuple, out: memoryview) -> None:
         out.cast("d")[:] = self._reals(vrs)
 

@@ -208,12 +208,14 @@ def _step_calls(unzip, name):
 
     ins = [vr["tau_0"], vr["tau_m1"], vr["tau_m2"]]
     outs = [vr[n] for n in ("q_0", "delta_11", "dq_m1", "sigma_1", "E_total")]
+    state = [vr[n] for n in ("q_m2", "q_0", "delta_22", "dq_1")]
 
     def run(k0, n):
         for k in range(k0, k0 + n):
             call("setReal", fmu.setReal, ins, [0.2, 0.3 * np.sin(0.1 * k), -0.1])
             call("doStep", fmu.doStep, k * H, H)
-            call("getReal", fmu.getReal, outs)
+            call("getReal", fmu.getReal, outs)  # sigma_1 and E_total are computed when read
+            call("getReal state", fmu.getReal, state)  # computed at every step
             call("lastSuccessfulTime", fmu.getRealStatus, fmi2LastSuccessfulTime)
 
     fmu.instantiate(callbacks=_callbacks(), loggingOn=True)

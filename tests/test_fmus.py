@@ -109,9 +109,10 @@ def test_refused_value_is_reported_by_fmpy_simulate_and_libcosim(run_worker, fmu
 
 
 def test_loader_makes_the_step_calls_as_pythonfmu_does(run_worker):
-    """The native loader calls the slave itself at setReal, getReal and doStep: statuses, values
-    (bitwise) and log messages are pythonfmu's, around the hot path too (initialization, mixed and
-    unknown value references, a Discard, fmi2LastSuccessfulTime, reset)."""
+    """The native loader copies the values of setReal and getReal itself where the slave keeps
+    them, or calls the slave, and calls its do_step: statuses, values (bitwise) and log messages
+    are pythonfmu's, around the hot path too (initialization, outputs computed when read, mixed
+    and unknown value references, a Discard, fmi2LastSuccessfulTime, reset)."""
     out = run_worker("step_calls")
     if not out["loader"]:
         pytest.skip("the FMUs were built without the native loader (no C compiler)")
@@ -128,6 +129,7 @@ def test_loader_makes_the_step_calls_as_pythonfmu_does(run_worker):
     steps = [c for c in ours if c[0] == "lastSuccessfulTime"]
     assert [round(c[2] * 1e3) for c in steps] == [1, 2, 3, 4, 5, 1, 2, 3]
     assert len({tuple(c[2]) for c in ours if c[0] == "getReal"}) == 8  # the plant moved
+    assert len({tuple(c[2]) for c in ours if c[0] == "getReal state"}) == 8
 
 
 def test_two_instances_of_one_fmu_do_not_interfere(run_worker):

@@ -20,11 +20,14 @@
  * And it is the fast path of fmi2SetReal and fmi2GetReal, the calls of every co-simulation step:
  * pythonfmu builds a Python list of value references and one of values element by element with
  * Py_BuildValue, looks the method up by name and rebuilds four strings for its log queue at each
- * call, several microseconds per call. For a flexrobot slave this loader calls the slave's
- * set_real_buffer / get_real_buffer with a cached tuple of the value references and the host's
- * array itself (a memoryview), and lets pythonfmu deliver the log messages only when there are
- * some; fmi2DoStep likewise calls the slave's do_step itself. What the slave does and returns
- * is unchanged.
+ * call, several microseconds per call. For a flexrobot slave this loader copies the values
+ * itself, between the host's array and the unit's input or output array, where the slave says
+ * where they are (direct_reals: all inputs, or outputs computed at every step) and the instance
+ * is not in initialization mode; otherwise it calls the slave's set_real_buffer /
+ * get_real_buffer with a cached tuple of the value references and the host's array itself (a
+ * memoryview), and lets pythonfmu deliver the log messages only when there are some.
+ * fmi2DoStep likewise calls the slave's do_step itself. What the slave does and returns is
+ * unchanged.
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -304,7 +307,7 @@ static void read_failed_vr(const char *resources) {
     failed_vr = value[0] ? strtol(value, NULL, 10) : -1;
 }
 
-/* ---- the fast path of fmi2SetReal, fmi2GetReal and fmi2DoStep -------------------------------- */
+/* ---- the fast path of fmi2SetReal, fmi2GetReal and fmi2DoStep --------------------------------- */
 
 typedef struct _object PyObject;  /* used through the C API's functions only: no Python.h */
 #define PyBUF_READ 0x100
@@ -323,20 +326,33 @@ static struct {
     int (*is_true)(PyObject *);
     PyObject *(*memory)(char *, ssize_t, int);
     ssize_t (*size)(PyObject *);
+    PyObject *(*item)(PyObject *, ssize_t);
+    ssize_t (*as_ssize)(PyObject *);
+    void *(*as_pointer)(PyObject *);
+    ssize_t (*size_tuple)(PyObject *);
+    void (*incref)(PyObject *);
     void (*decref)(PyObject *);
     void (*clear)(void);
 } py;  /* py.clear is set last: the API is resolved */
 
-/* The value references of the last call, and their tuple. */
-typedef struct { PyObject *tuple; fmi2ValueReference *vrs; size_t n; } Key;
+/* The value references of the last call, their tuple, and where the unit keeps their values
+ * (data[index[i]], in the array owner), if it said so. */
+typedef struct {
+    PyObject *tuple, *owner;
+    fmi2ValueReference *vrs;
+    size_t n;
+    double *data;
+    ssize_t *index;
+} Key;
 
 /* An instance as the host holds it: pythonfmu's, and the slave's fast path (slave NULL: none),
  * with the end of the last successful step, which pythonfmu keeps for the steps it makes. */
 typedef struct {
     fmi2Component real;
-    PyObject *slave, *set, *get, *step, *queue;
+    PyObject *slave, *set, *get, *step, *where, *queue;
     Key set_key, get_key;
     fmi2Real last_successful_time;
+    int initializing;  /* between fmi2EnterInitializationMode and fmi2ExitInitializationMode */
 } Instance;
 
 #define REAL(c) (((Instance *)(c))->real)
@@ -348,7 +364,9 @@ static void resolve_python_api(void) {
     API(call, "PyObject_CallFunctionObjArgs") API(tuple, "PyTuple_New") API(set_item, "PyTuple_SetItem")
     API(from_vr, "PyLong_FromUnsignedLong") API(from_double, "PyFloat_FromDouble")
     API(is_true, "PyObject_IsTrue") API(memory, "PyMemoryView_FromMemory")
-    API(size, "PyList_Size") API(decref, "Py_DecRef") API(clear, "PyErr_Clear")
+    API(size, "PyList_Size") API(item, "PyTuple_GetItem") API(as_ssize, "PyLong_AsSsize_t")
+    API(as_pointer, "PyLong_AsVoidPtr") API(size_tuple, "PyTuple_Size") API(incref, "Py_IncRef")
+    API(decref, "Py_DecRef") API(clear, "PyErr_Clear")
 #undef API
 }
 
@@ -359,9 +377,30 @@ static void drop(PyObject **o) {
 
 static void drop_key(Key *k) {
     drop(&k->tuple);
+    drop(&k->owner);
     free(k->vrs);
+    free(k->index);
     k->vrs = NULL;
+    k->index = NULL;
+    k->data = NULL;
     k->n = 0;
+}
+
+/* slave.direct_reals(tuple, reading) -> (array, address, positions) or None: where the values
+ * are, for the copies of fast_call. Anything else leaves the key without them. */
+static void locate(Instance *inst, Key *k, int reading) {
+    PyObject *flag = py.from_vr((unsigned long)reading);
+    PyObject *where = flag ? py.call(inst->where, k->tuple, flag, NULL) : NULL;
+    drop(&flag);
+    PyObject *positions = where && py.size_tuple(where) == 3 ? py.item(where, 2) : NULL;
+    if (positions && py.size_tuple(positions) == (ssize_t)k->n && (k->index = malloc(k->n * sizeof *k->index))) {
+        for (size_t i = 0; i < k->n; i++) k->index[i] = py.as_ssize(py.item(positions, (ssize_t)i));
+        k->data = py.as_pointer(py.item(where, 1));
+        k->owner = py.item(where, 0);
+        py.incref(k->owner);
+    }
+    drop(&where);
+    py.clear();  /* None (no tuple), or what failed: the key then calls the slave */
 }
 
 /* The slave pythonfmu has just created on this thread, if it is a flexrobot slave; GIL held. */
@@ -375,12 +414,14 @@ static void attach(Instance *inst) {
         inst->set = py.getattr(slave, "set_real_buffer");
         inst->get = py.getattr(slave, "get_real_buffer");
         inst->step = py.getattr(slave, "do_step");
+        inst->where = py.getattr(slave, "direct_reals");
         inst->queue = py.getattr(slave, "log_queue");
     }
-    if (!slave || !inst->set || !inst->get || !inst->step || !inst->queue) {  /* not ours: all forwarded */
-        drop(&inst->set);
+    if (!slave || !inst->set || !inst->get || !inst->step || !inst->where || !inst->queue) {
+        drop(&inst->set);  /* not ours: every call forwarded */
         drop(&inst->get);
         drop(&inst->step);
+        drop(&inst->where);
         drop(&inst->queue);
         drop(&slave);
         py.clear();
@@ -393,13 +434,14 @@ static void detach(Instance *inst) {
     drop(&inst->set);
     drop(&inst->get);
     drop(&inst->step);
+    drop(&inst->where);
     drop(&inst->queue);
     drop_key(&inst->set_key);
     drop_key(&inst->get_key);
 }
 
 /* The tuple of the value references (the last one again if they are the same); GIL held. */
-static PyObject *key_for(Key *k, const fmi2ValueReference vr[], size_t n) {
+static PyObject *key_for(Instance *inst, Key *k, const fmi2ValueReference vr[], size_t n, int reading) {
     if (k->tuple && k->n == n && memcmp(k->vrs, vr, n * sizeof *vr) == 0) return k->tuple;
     drop_key(k);
     PyObject *t = py.tuple((ssize_t)n);
@@ -414,16 +456,27 @@ static PyObject *key_for(Key *k, const fmi2ValueReference vr[], size_t n) {
     k->n = n;
     k->tuple = t;
     k->vrs = copy;
+    locate(inst, k, reading);
     return t;
 }
 
-/* method(key, memoryview of the values); 0 when it returned, -1 (nothing raised any more) when
- * it raised or could not be called: the caller then forwards the call to pythonfmu, which reports
- * it as it always does. Queued log messages are delivered by pythonfmu's own logger. */
+/* The values copied where the slave keeps them (out of initialization mode), or
+ * method(key, memoryview of the values); 0 when done, -1 (nothing raised any more) when the
+ * method raised or could not be called: the caller then forwards the call to pythonfmu, which
+ * reports it as it always does. Queued log messages are delivered by pythonfmu's own logger. */
 static int fast_call(Instance *inst, PyObject *method, Key *k, const fmi2ValueReference vr[], size_t n,
-                     const fmi2Real *values, int flags) {
+                     fmi2Real *values, int reading) {
     int gil = py.ensure();
-    PyObject *key = key_for(k, vr, n);
+    PyObject *key = key_for(inst, k, vr, n, reading);
+    if (key && k->data && !inst->initializing) {  /* the copy the slave would make, here */
+        if (reading)
+            for (size_t i = 0; i < n; i++) values[i] = k->data[k->index[i]];
+        else
+            for (size_t i = 0; i < n; i++) k->data[k->index[i]] = values[i];
+        py.release(gil);
+        return 0;
+    }
+    int flags = reading ? PyBUF_WRITE : PyBUF_READ;
     PyObject *view = key ? py.memory((char *)values, (ssize_t)(n * sizeof *values), flags) : NULL;
     PyObject *done = view ? py.call(method, key, view, NULL) : NULL;
     if (view) py.decref(view);
@@ -437,13 +490,13 @@ static int fast_call(Instance *inst, PyObject *method, Key *k, const fmi2ValueRe
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     Instance *inst = c;
-    if (inst->slave && n && !fast_call(inst, inst->set, &inst->set_key, vr, n, v, PyBUF_READ)) return fmi2OK;
+    if (inst->slave && n && !fast_call(inst, inst->set, &inst->set_key, vr, n, (fmi2Real *)v, 0)) return fmi2OK;
     return real.SetReal(inst->real, vr, n, v);
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Instance *inst = c;
-    if (inst->slave && n && !fast_call(inst, inst->get, &inst->get_key, vr, n, v, PyBUF_WRITE)) return fmi2OK;
+    if (inst->slave && n && !fast_call(inst, inst->get, &inst->get_key, vr, n, v, 1)) return fmi2OK;
     return real.GetReal(inst->real, vr, n, v);
 }
 
@@ -549,6 +602,7 @@ void fmi2FreeInstance(fmi2Component c) {
 /* pythonfmu's reset creates a new slave: the fast path follows it. */
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *inst = c;
+    inst->initializing = 0;
     fmi2Status status = real.Reset(inst->real);
     if (py.clear) {
         int gil = py.ensure();
@@ -559,9 +613,15 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return status;
 }
 
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    ((Instance *)c)->initializing = 1;
+    return real.EnterInitializationMode(REAL(c));
+}
+
 /* A refused parameter (logged by the slave) ends initialization with fmi2Error, so that every
  * host reports it at once instead of running on to a Discard at the first step. */
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    ((Instance *)c)->initializing = 0;
     fmi2Status status = real.ExitInitializationMode(REAL(c));
     fmi2ValueReference vr = (fmi2ValueReference)failed_vr;
     fmi2Boolean failed = fmi2False;
@@ -576,7 +636,6 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (REAL(c), on, n, cat))
 FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
                           fmi2Boolean stop_defined, fmi2Real stop), (REAL(c), tol_defined, tol, start, stop_defined, stop))
-FORWARD(EnterInitializationMode, (fmi2Component c), (REAL(c)))
 FORWARD(Terminate, (fmi2Component c), (REAL(c)))
 FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (REAL(c), vr, n, v))
 FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (REAL(c), vr, n, v))
