@@ -31,7 +31,6 @@ Candidates (the tableau sources):
 """
 
 import argparse
-import functools
 import time
 
 import numpy as np
@@ -40,6 +39,7 @@ from scipy.integrate._ivp import dop853_coefficients
 
 import flexrobot.plant as plant
 from flexrobot.plant import integrate, model
+from flexrobot.plant.integrate import order_condition, rooted_trees
 
 X0 = plant.INITIAL_STATE.copy()
 X0[[0, 4, 5, 6, 7, 8, 9]] += [0.01, 0.01, 0.002, 0.005, 0.001, 0.05, -0.05]
@@ -110,53 +110,11 @@ TABLEAUS = {
 
 # ---- order conditions ------------------------------------------------------------------------
 
-@functools.cache
-def rooted_trees(order):
-    """The rooted trees with `order` nodes, each a sorted tuple of its subtrees."""
-    if order == 1:
-        return [()]
-    found = set()
-
-    def grow(remaining, smallest, children):
-        if remaining == 0:
-            found.add(tuple(sorted(children)))
-            return
-        for k in range(1, remaining + 1):
-            for t in rooted_trees(k):
-                if (k, t) >= smallest:
-                    grow(remaining - k, (k, t), children + [(k, t)])
-
-    grow(order - 1, (0, ()), [])
-    return [tuple(t for _, t in tree) for tree in found]
-
-
-def _density(tree):
-    """gamma(t): the order condition of t is b . Phi(t) = 1 / gamma(t)."""
-    g = 1 + sum(_size(t) for t in tree)
-    for t in tree:
-        g *= _density(t)
-    return g
-
-
-def _size(tree):
-    return 1 + sum(_size(t) for t in tree)
-
-
-def _weights(A, tree):
-    """The elementary weights Phi(t) of every stage."""
-    out = np.ones(A.shape[0])
-    for t in tree:
-        out = out * (A @ _weights(A, t))
-    return out
-
-
 def order_of(A, b, max_order=8):
     """The highest order p such that every order condition up to p holds (to 1e-12)."""
     for p in range(1, max_order + 1):
-        for tree in rooted_trees(p):
-            g = _density(tree)
-            if abs(g * (b @ _weights(A, tree)) - 1.0) > 1e-12:
-                return p - 1
+        if any(abs(order_condition(A, b, tree)) > 1e-12 for tree in rooted_trees(p)):
+            return p - 1
     return max_order
 
 
@@ -274,7 +232,7 @@ def open_loop(t_end, cost_steps, repeat):
 
 
 def closed_loop_study(t_end):
-    from flexrobot.cosim.direct import closed_loop
+    from flexrobot.cosim.paper import closed_loop
     from flexrobot.cosim.run import run_scenario
     from flexrobot.cosim.scenario import load_scenario
 
@@ -285,14 +243,15 @@ def closed_loop_study(t_end):
         runs[method] = s = run_scenario(scenario, {"plant.integrator": method,
                                                    "experiment.stop_time": t_end},
                                         engine="direct", plots=False)
-        passed = sum(c["passed"] for c in s["checks"])
+        passed = sum(c["passed"] is True for c in s["checks"])  # None: skipped (window not run)
         errors = ", ".join(f"{e:.12g}" for e in s["metrics"]["final_error"])
         print(f"   {method:7s} final error [{errors}] rad, {passed}/{len(s['checks'])} checks "
               f"passed, wall {s['wall_time_s']:.2f} s")
     a, b = runs["rk6"], runs["dopri5"]
     d_final = np.abs(np.subtract(a["metrics"]["final_error"], b["metrics"]["final_error"])).max()
     d_checks = max((abs(x["value"] - y["value"]) / abs(y["value"])
-                    for x, y in zip(a["checks"], b["checks"]) if np.isfinite(y["value"])),
+                    for x, y in zip(a["checks"], b["checks"])
+                    if y.get("value") is not None and np.isfinite(y["value"])),
                    default=0.0)
     print(f"   rk6 - dopri5: final error by at most {d_final:.1e} rad, check values by at most "
           f"{d_checks:.1e} relative")

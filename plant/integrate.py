@@ -28,6 +28,7 @@ Measured errors against a tight reference (``bench/bench_plant.py`` and the test
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -73,6 +74,46 @@ _RK6_B = np.array([131 / 1800, 0, 1121931 / 3902080, 319333 / 1682928, 262144 / 
                    4084223 / 15177600, 1891 / 25200])
 
 STATUS_OK, STATUS_NONFINITE, STATUS_STEP_LIMIT = 0, 1, 2
+
+
+@functools.cache
+def rooted_trees(order: int) -> list:
+    """The rooted trees with ``order`` nodes, each a sorted tuple of its (size, subtree) children:
+    the order conditions of a Runge-Kutta formula up to order p are one per tree with p nodes or
+    fewer (Butcher)."""
+    if order == 1:
+        return [()]
+    found = set()
+
+    def grow(remaining, smallest, children):
+        if remaining == 0:
+            found.add(tuple(sorted(children)))
+            return
+        for k in range(1, remaining + 1):
+            for t in rooted_trees(k):
+                if (k, t) >= smallest:
+                    grow(remaining - k, (k, t), children + [(k, t)])
+
+    grow(order - 1, (0, ()), [])
+    return sorted(found)
+
+
+def order_condition(A, b, tree) -> float:
+    """gamma(t) b . Phi(t) - 1 for the tableau (A, b): zero when the order condition of the rooted
+    tree t holds (Phi(t): its elementary weights, gamma(t): its density)."""
+    def weights(t):
+        w = np.ones(len(b))
+        for _, child in t:
+            w = w * (A @ weights(child))
+        return w
+
+    def gamma(t):
+        g = 1 + sum(k for k, _ in t)
+        for _, child in t:
+            g *= gamma(child)
+        return g
+
+    return gamma(tree) * (b @ weights(tree)) - 1.0
 
 
 @njit(cache=True)

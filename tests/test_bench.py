@@ -12,14 +12,15 @@ BENCH = Path(__file__).resolve().parent.parent / "bench"
 @pytest.mark.parametrize("script,expected", [
     ("bench_plant.py", ["1. right-hand side", "2. one 1 ms macro step", "3. the 0.05 s horizon",
                         "rk6, one step per 1 ms (default)", "dopri5", "rk4"]),
-    ("integrators.py", ["rk6, 1 per 1 ms", "vern7, 1 per 1 ms", "dop853, 1 per 1 ms",
-                        "dopri5, rtol 1e-09"]),
+    ("integrators.py --closed-loop", ["rk6, 1 per 1 ms", "vern7, 1 per 1 ms", "dop853, 1 per 1 ms",
+                                      "dopri5, rtol 1e-09", "rk6 - dopri5: final error by at most"]),
     ("bench_cosim.py", ["1. the paper scenario", "the three FMUs add", "2. where a macro step goes",
                         "plant step", "fast exchange", "recording", "3. the master's own overhead",
                         "4. libcosim and our master", "libcosim", "x faster"]),
 ])
 def test_bench_script_runs_quick(script, expected):
-    proc = subprocess.run([sys.executable, str(BENCH / script), "--quick"], capture_output=True,
+    name, *options = script.split()
+    proc = subprocess.run([sys.executable, str(BENCH / name), "--quick", *options], capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     for text in expected:

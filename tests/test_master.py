@@ -320,3 +320,23 @@ def test_inputs_are_consistent_at_the_start_time(toys, algorithm):
     assert first["B.n"] == N0["B"]
     # the first step of B used A's initial count through the sampler chain under both algorithms
     assert d.column("B.held_u")[1] == N0["A"]
+
+
+def test_a_flexrobot_slave_alive_elsewhere_is_not_taken_for_another_fmu(toys):
+    """The native loader in front of an FMU takes, for its fast calls, the flexrobot slave that
+    pythonfmu created during that instantiation only: one created earlier on this thread (by
+    pythonfmu's builder, say) and still alive is not another FMU's slave."""
+    from flexrobot.fmus.adapter import UnitSlave
+    from flexrobot.plant.plantunit import PlantUnit
+
+    class Elsewhere(UnitSlave):
+        UNIT = PlantUnit
+
+    alive = Elsewhere(instance_name="elsewhere")
+    h = 1e-2
+    r = run_oscillator(toys, "gauss-seidel", h)
+    assert r.completed, r.stop_reason
+    x1, v1, _ = r.array()[1]
+    assert x1 == pytest.approx(X0 + 0.5 * (-K * X0 / M) * h * h, rel=1e-15)
+    assert v1 == pytest.approx(-K * X0 / M * h, rel=1e-15)
+    assert alive.unit.time == 0.0  # nothing reached it

@@ -335,52 +335,23 @@ def test_fixed_substeps_cover_the_step_exactly(settings, steps):
 
 # ---- the rk6 tableau ---------------------------------------------------------------------------
 
-def _rooted_trees(order):
-    """The rooted trees with `order` nodes, each a sorted tuple of (size, subtree) children."""
-    if order == 1:
-        return [()]
-    found = set()
-
-    def grow(remaining, smallest, children):
-        if remaining == 0:
-            found.add(tuple(sorted(children)))
-            return
-        for k in range(1, remaining + 1):
-            for t in _rooted_trees(k):
-                if (k, t) >= smallest:
-                    grow(remaining - k, (k, t), children + [(k, t)])
-
-    grow(order - 1, (0, ()), [])
-    return sorted(found)
-
-
-def _condition(A, b, tree):
-    """gamma(t) b . Phi(t) - 1, zero when the order condition of the tree t holds."""
-    def weights(t):
-        w = np.ones(len(b))
-        for _, child in t:
-            w = w * (A @ weights(child))
-        return w
-
-    def gamma(t):
-        g = 1 + sum(k for k, _ in t)
-        for _, child in t:
-            g *= gamma(child)
-        return g
-
-    return gamma(tree) * (b @ weights(tree)) - 1.0
-
-
 def test_rk6_tableau_has_order_six():
     """All 37 order conditions up to order 6 hold (the number of rooted trees: 1, 1, 2, 4, 9, 20),
     and not all 48 of order 7: the formula is of order 6 exactly."""
+    from flexrobot.plant.integrate import order_condition, rooted_trees
+
     A, b = plant.integrate._RK6_A, plant.integrate._RK6_B
-    assert [len(_rooted_trees(p)) for p in range(1, 8)] == [1, 1, 2, 4, 9, 20, 48]
+    assert [len(rooted_trees(p)) for p in range(1, 8)] == [1, 1, 2, 4, 9, 20, 48]
     assert np.allclose(np.triu(A), 0.0)  # explicit
     for p in range(1, 7):
-        for tree in _rooted_trees(p):
-            assert abs(_condition(A, b, tree)) < 1e-13, (p, tree)
-    assert max(abs(_condition(A, b, t)) for t in _rooted_trees(7)) > 1e-3
+        for tree in rooted_trees(p):
+            assert abs(order_condition(A, b, tree)) < 1e-13, (p, tree)
+    assert max(abs(order_condition(A, b, t)) for t in rooted_trees(7)) > 1e-3
+    # the classical RK4 tableau, as a check of the conditions themselves: order 4 exactly
+    A4 = np.array([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]])
+    b4 = np.array([1, 2, 2, 1]) / 6
+    assert all(abs(order_condition(A4, b4, t)) < 1e-15 for p in range(1, 5) for t in rooted_trees(p))
+    assert max(abs(order_condition(A4, b4, t)) for t in rooted_trees(5)) > 1e-3
 
 
 def test_plant_unit_declares_rk6_as_default():

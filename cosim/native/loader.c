@@ -403,13 +403,30 @@ static void locate(Instance *inst, Key *k, int reading) {
     py.clear();  /* None (no tuple), or what failed: the key then calls the slave */
 }
 
-/* The slave pythonfmu has just created on this thread, if it is a flexrobot slave; GIL held. */
-static void attach(Instance *inst) {
+/* flexrobot.fmus.adapter.created_slave(): the flexrobot slave last created on this thread, once
+ * (None if there is none, NULL if flexrobot is not there); GIL held. */
+static PyObject *created_slave(void) {
     PyObject *adapter = py.import("flexrobot.fmus.adapter");
     PyObject *take = adapter ? py.getattr(adapter, "created_slave") : NULL;
     PyObject *slave = take ? py.call(take, NULL) : NULL;
-    if (adapter) py.decref(adapter);
-    if (take) py.decref(take);
+    drop(&adapter);
+    drop(&take);
+    if (!slave) py.clear();
+    return slave;
+}
+
+/* Forget the slave created last on this thread: what pythonfmu creates next is the only one
+ * attach may take (the last one may belong to another FMU, or to no FMU at all). */
+static void forget_created(void) {
+    int gil = py.ensure();
+    PyObject *slave = created_slave();
+    drop(&slave);
+    py.release(gil);
+}
+
+/* The slave pythonfmu has just created on this thread, if it is a flexrobot slave; GIL held. */
+static void attach(Instance *inst) {
+    PyObject *slave = created_slave();
     if (slave) {
         inst->set = py.getattr(slave, "set_real_buffer");
         inst->get = py.getattr(slave, "get_real_buffer");
@@ -555,6 +572,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!py.clear) resolve_python_api();  /* Python runs now */
     read_failed_vr(resources);
     snprintf(uri, sizeof uri, "file://%s", resources);  /* pythonfmu decodes no escape but %20 */
+    if (py.clear) forget_created();
     fmi2Component c = real.Instantiate(name, type, guid, uri, functions, visible, loggingOn);
     if (!c) {
         if (started[0]) {
@@ -603,6 +621,7 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *inst = c;
     inst->initializing = 0;
+    if (py.clear) forget_created();
     fmi2Status status = real.Reset(inst->real);
     if (py.clear) {
         int gil = py.ensure();
