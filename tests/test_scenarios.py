@@ -80,6 +80,7 @@ BASE = PAPER.read_text()
     (lambda s: s.replace('to = "plant.*"', 'to = "plnt.*"'), r"connections\[2\].to: unknown component 'plnt' \(did you mean 'plant'\?\)"),
     (lambda s: s + '\n[[connections]]\nfrom = "plant.q_00"\nto = "slow.q_0"\n', r"plant has no output 'q_00' \(did you mean 'q_0'"),
     (lambda s: s + '\n[[connections]]\nfrom = "slow.tau_0"\nto = "fast.tau_m1"\n', r"fast.tau_m1 is an output, not an input \(an output cannot be connected to an output\)"),
+    (lambda s: s + '\n[[connections]]\nfrom = "plant.q_0"\nto = "fast.enable_fast"\n', r"fast.enable_fast is a parameter, not an input$"),
     (lambda s: s + '\n[[connections]]\nfrom = "plant.q_1"\nto = "slow.q_0"\n', r"input slow.q_0 is fed twice \(also by plant.q_0\)"),
     (lambda s: s.replace("step_size = 0.001", "step_size = 0.0007"), r"experiment.step_size: 0.0007 does not divide the interval"),
     (lambda s: s.replace("interval = 0.01", "interval = 0.0105"), r"output.interval: 0.0105 is not a multiple"),

@@ -158,6 +158,11 @@ def value_problem(v, value) -> str | None:
     return None
 
 
+def _a(causality: str) -> str:
+    """'an input', 'a parameter': a causality with its article."""
+    return ("an " if causality[0] in "aeiou" else "a ") + causality
+
+
 def parameters(specs: dict[str, ComponentSpec], ctx: Context) -> None:
     for cname, spec in specs.items():
         vars_ = ctx.variables[cname]
@@ -169,7 +174,7 @@ def parameters(specs: dict[str, ComponentSpec], ctx: Context) -> None:
                 what = spec.fmu if spec.builtin else "the FMU"
                 ctx.add(where, f"{what} has no variable {pname!r}{close(pname, vars_)}")
             elif v.causality not in ("parameter", "input"):
-                ctx.add(where, f"{pname!r} is an {v.causality}, not a parameter")
+                ctx.add(where, f"{pname!r} is {_a(v.causality)}, not a parameter")
             elif (problem := value_problem(v, value)) is not None:
                 ctx.add(where, problem)
             else:
@@ -194,6 +199,7 @@ def _unit_check(spec: ComponentSpec, vars_: dict, ctx: Context) -> None:
 
 
 # ---- connections ---------------------------------------------------------------------------------
+
 
 def _outputs(ctx: Context, inst: str) -> dict:
     return {n: v for n, v in ctx.variables[inst].items() if v.causality == "output"}
@@ -222,7 +228,7 @@ def _target(ctx: Context, where: str, d_inst: str, d_var: str) -> bool:
         ctx.add(where, f"{d_inst} has no input {d_var!r}{close(d_var, names)}")
         return False
     if v.causality != "input":
-        ctx.add(where, f"{d_inst}.{d_var} is an {v.causality}, not an input"
+        ctx.add(where, f"{d_inst}.{d_var} is {_a(v.causality)}, not an input"
                        + (" (an output cannot be connected to an output)" if v.causality == "output" else ""))
         return False
     return True
@@ -242,7 +248,7 @@ def connections(items: list, ctx: Context) -> list[Connection]:
         if not outs:
             v = ctx.variables[s_inst].get(s_pat)
             if v is not None:
-                ctx.add(f"{where}.from", f"{conn['from']!r} is an {v.causality}, not an output")
+                ctx.add(f"{where}.from", f"{conn['from']!r} is {_a(v.causality)}, not an output")
             else:
                 ctx.add(f"{where}.from", f"{s_inst} has no output {s_pat!r}{close(s_pat, _outputs(ctx, s_inst))}")
             continue
