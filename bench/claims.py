@@ -1,5 +1,5 @@
 """The figures the README and docs/reproduction.md give for the paper's claims, measured from the
-shipped scenarios (run by hand after a change that moves them; about two minutes):
+shipped scenarios (run by hand after a change that moves them; about ten seconds):
 
     python bench/claims.py            # measure, write docs/claims.json, update both pages
     python bench/claims.py --check    # measure and compare with docs/claims.json (exit 1 if they differ)
@@ -167,6 +167,7 @@ def main():
         changed = [k for k in claims if old.get(k, {}).get("text") != claims[k]["text"]]
         for k in changed:
             print(f"{k}: {old.get(k, {}).get('text')} -> {claims[k]['text']}")
+        print(f"{len(claims) - len(changed)} of {len(claims)} figures as in docs/claims.json")
         sys.exit(1 if changed else 0)
     CLAIMS.write_text(json.dumps(claims, indent=2) + "\n")
     for page in PAGES:
