@@ -35,7 +35,7 @@ MODELS = {  # model identifier -> (C macro, [(name, vr, causality, variability, 
 }
 
 
-def _model_description(identifier, variables) -> str:
+def _model_description(identifier, variables, flags="") -> str:
     rows = "\n".join(
         f'    <ScalarVariable name="{n}" valueReference="{vr}" causality="{ca}" variability="{va}"'
         + (' initial="exact"' if ca == "parameter" else "") + ">"
@@ -45,7 +45,7 @@ def _model_description(identifier, variables) -> str:
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{{{identifier}-0001}}"
     generationTool="flexrobot tests (C)" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"/>
+  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"{flags}/>
   <ModelVariables>
 {rows}
   </ModelVariables>
@@ -77,7 +77,15 @@ def fmus(tmp_path_factory):
     return paths
 
 
-def _scenario(fmus, tmp_path, experiment: str) -> Path:
+def _with_flags(fmu: Path, dest: Path, flags: str) -> Path:
+    """A copy of a Mass1D FMU whose model description sets the given CoSimulation attributes."""
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(dest, "w") as z:
+        z.writestr("modelDescription.xml", _model_description("Mass1D", MODELS["Mass1D"][1], flags))
+        z.writestr("binaries/linux64/Mass1D.so", src.read("binaries/linux64/Mass1D.so"))
+    return dest
+
+
+def _scenario(fmus, tmp_path, experiment: str, mass=None) -> Path:
     path = tmp_path / "masses.toml"
     path.write_text(f"""name = "masses"
 description = "two point masses joined by a spring-damper, every part a C FMU"
@@ -87,11 +95,11 @@ stop_time = {STEPS * H}
 step_size = {H}
 {experiment}
 [components.a]
-fmu = "{fmus['Mass1D']}"
+fmu = "{mass or fmus['Mass1D']}"
 [components.a.parameters]
 m = {M_A}
 [components.b]
-fmu = "{fmus['Mass1D']}"
+fmu = "{mass or fmus['Mass1D']}"
 [components.b.parameters]
 m = {M_B}
 x0 = {X0_B}
@@ -213,3 +221,16 @@ def test_libcosim_agrees_under_jacobi(fmus, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     libcosim = np.array(json.loads((tmp_path / "lc.json").read_text())["rows"])
     np.testing.assert_allclose(libcosim, ours, rtol=1e-9, atol=1e-12)
+
+
+def test_fmus_that_need_their_tool_or_allow_one_instance_are_refused_with_the_reason(fmus, tmp_path):
+    tool = _with_flags(fmus["Mass1D"], tmp_path / "tool.fmu", ' needsExecutionTool="true"')
+    with pytest.raises(ScenarioError, match=r"components.a.fmu: .*tool.fmu: needs its exporting tool "
+                                            r"to run \(needsExecutionTool = true\)"):
+        load_scenario(_scenario(fmus, tmp_path, "", mass=tool))
+    once = _with_flags(fmus["Mass1D"], tmp_path / "once.fmu", ' canBeInstantiatedOnlyOncePerProcess="true"')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_scenario(fmus, tmp_path, "", mass=once))
+    assert info.value.problems == ["components.b.fmu: once.fmu allows one instance per process "
+                                   "(canBeInstantiatedOnlyOncePerProcess = true), and a is one"]
+    assert str(tmp_path / "masses.toml") in str(info.value)

@@ -90,6 +90,9 @@ def load_description(path: Path):
     if md.coSimulation is None:
         raise FMUError(f"{path}: a Model Exchange FMU (no Co-Simulation interface): flexrobot's "
                        f"master runs FMI 2.0 Co-Simulation FMUs")
+    if md.coSimulation.needsExecutionTool:
+        raise FMUError(f"{path}: needs its exporting tool to run (needsExecutionTool = true), which "
+                       f"flexrobot's master does not start: run it where that tool is")
     _check_binary(path, md.coSimulation.modelIdentifier)
     return md
 

@@ -105,6 +105,7 @@ def iterations(n: int, ctx: Context) -> None:
 
 def components(specs: dict, ctx: Context) -> dict[str, ComponentSpec]:
     out = {}
+    once: dict[Path, str] = {}  #: FMU files that allow one instance per process -> their instance
     for name, spec in specs.items():
         fmu, params = spec["fmu"], dict(spec.get("parameters", {}))
         if fmu in BUILTINS:
@@ -124,6 +125,11 @@ def components(specs: dict, ctx: Context) -> dict[str, ComponentSpec]:
         except FMUError as exc:
             ctx.add(where, str(exc))
             continue
+        if md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
+            first = once.setdefault(path.resolve(), name)
+            if first != name:
+                ctx.add(where, f"{path.name} allows one instance per process "
+                               f"(canBeInstantiatedOnlyOncePerProcess = true), and {first} is one")
         ctx.variables[name] = variable_infos(md)
         ctx.can_get_state[name] = bool(md.coSimulation.canGetAndSetFMUstate)
         out[name] = ComponentSpec(name, str(path), False, params)
