@@ -1,6 +1,6 @@
 """The master on FMUs written in C, as third-party FMUs are: no Python inside, no output
-dependencies declared, no get/set of their state (tests/native_fmus/mechanics.c, built here with
-gcc). Two point masses joined by a spring-damper: every part counts as direct feedthrough, so the
+dependencies declared, and (unless a test says otherwise) no get/set of their state
+(tests/native_fmus/mechanics.c, built here with gcc). Two point masses joined by a spring-damper: every part counts as direct feedthrough, so the
 connection graph is one algebraic loop.
 
 Each run is checked against the recurrence its algorithm defines, written out here from the
@@ -10,6 +10,7 @@ import json
 import shutil
 import subprocess
 import sys
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -27,7 +28,8 @@ M_A, M_B, K, C, X0_B = 1.0, 2.0, 40.0, 0.3, 0.5
 MODELS = {  # model identifier -> (C macro, [(name, vr, causality, variability, start)])
     "Mass1D": ("MASS", [("m", 0, "parameter", "fixed", 1.0), ("x0", 1, "parameter", "fixed", 0.0),
                         ("v0", 2, "parameter", "fixed", 0.0), ("F", 3, "input", "continuous", 0.0),
-                        ("x", 4, "output", "continuous", None), ("v", 5, "output", "continuous", None)]),
+                        ("x", 4, "output", "continuous", None), ("v", 5, "output", "continuous", None),
+                        ("no_set_prior", 6, "output", "discrete", None)]),
     "Spring1D": ("SPRING", [("k", 0, "parameter", "fixed", 1.0), ("c", 1, "parameter", "fixed", 0.0),
                             ("x_a", 2, "input", "continuous", 0.0), ("v_a", 3, "input", "continuous", 0.0),
                             ("x_b", 4, "input", "continuous", 0.0), ("v_b", 5, "input", "continuous", 0.0),
@@ -77,11 +79,12 @@ def fmus(tmp_path_factory):
     return paths
 
 
-def _with_flags(fmu: Path, dest: Path, flags: str) -> Path:
-    """A copy of a Mass1D FMU whose model description sets the given CoSimulation attributes."""
+def _with_flags(fmu: Path, dest: Path, flags: str, identifier="Mass1D") -> Path:
+    """A copy of an FMU whose model description sets the given CoSimulation attributes."""
+    binary = f"binaries/linux64/{identifier}.so"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(dest, "w") as z:
-        z.writestr("modelDescription.xml", _model_description("Mass1D", MODELS["Mass1D"][1], flags))
-        z.writestr("binaries/linux64/Mass1D.so", src.read("binaries/linux64/Mass1D.so"))
+        z.writestr("modelDescription.xml", _model_description(identifier, MODELS[identifier][1], flags))
+        z.writestr(binary, src.read(binary))
     return dest
 
 
@@ -223,14 +226,55 @@ def test_libcosim_agrees_under_jacobi(fmus, tmp_path):
     np.testing.assert_allclose(libcosim, ours, rtol=1e-9, atol=1e-12)
 
 
-def test_fmus_that_need_their_tool_or_allow_one_instance_are_refused_with_the_reason(fmus, tmp_path):
+def test_an_fmu_whose_tool_is_missing_stops_the_run_saying_so(fmus, tmp_path, monkeypatch):
     tool = _with_flags(fmus["Mass1D"], tmp_path / "tool.fmu", ' needsExecutionTool="true"')
-    with pytest.raises(ScenarioError, match=r"components.a.fmu: .*tool.fmu: needs its exporting tool "
-                                            r"to run \(needsExecutionTool = true\)"):
-        load_scenario(_scenario(fmus, tmp_path, "", mass=tool))
+    path = _scenario(fmus, tmp_path, 'algorithm = "jacobi"', mass=tool)
+    monkeypatch.setenv("MECHANICS_TOOL_MISSING", "1")
+    summary = run_scenario(path, out_dir=tmp_path / "r", plots=False)
+    assert not summary["completed"]
+    assert summary["stop_reason"].endswith("cannot reach the tool (the FMU needs its exporting tool, "
+                                           "needsExecutionTool = true: is that installed here?)")
+
+
+def test_a_second_instance_of_an_fmu_that_allows_one_is_refused_with_the_reason(fmus, tmp_path):
     once = _with_flags(fmus["Mass1D"], tmp_path / "once.fmu", ' canBeInstantiatedOnlyOncePerProcess="true"')
     with pytest.raises(ScenarioError) as info:
         load_scenario(_scenario(fmus, tmp_path, "", mass=once))
     assert info.value.problems == ["components.b.fmu: once.fmu allows one instance per process "
                                    "(canBeInstantiatedOnlyOncePerProcess = true), and a is one"]
     assert str(tmp_path / "masses.toml") in str(info.value)
+
+
+def _implicit():
+    """Iterated coupling, converged: each mass steps on the spring's force at the end of the step,
+    F = force(x_k+1, v_k+1), the fixed point of step and read (solved here by iterating it)."""
+    a, b = (0.0, 0.0), (X0_B, 0.0)
+    rows = []
+    for _ in range(STEPS):
+        F = _force(*a, *b)
+        for _ in range(200):
+            a1, b1 = _advance(*a, F, M_A), _advance(*b, -F, M_B)
+            F, previous = _force(*a1, *b1), F
+            if abs(F - previous) <= 1e-15 * max(1.0, abs(F)):
+                break
+        a, b = a1, b1
+        rows.append((*a, *b, F))
+    return np.array(rows)
+
+
+def test_iterative_coupling_rolls_back_c_fmus_and_tells_them_so(fmus, tmp_path):
+    """FMI 2.0: a step that may be rolled back is made with noSetFMUStatePriorToCurrentPoint =
+    false; without iterations it is true."""
+    stateful = _with_flags(fmus["Mass1D"], tmp_path / "stateful.fmu", ' canGetAndSetFMUstate="true"')
+    spring = _with_flags(fmus["Spring1D"], tmp_path / "spring.fmu", ' canGetAndSetFMUstate="true"',
+                         identifier="Spring1D")
+    recorded = {"output.variables": ["a.x", "a.v", "b.x", "b.v", "spring.F_a", "a.no_set_prior"]}
+    path = _scenario({**fmus, "Spring1D": spring}, tmp_path, "iterations = 100\ntolerance = 1e-14", mass=stateful)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # iterated, the loop the order breaks is no warning
+        summary, rows = _run(path, tmp_path, "iterated", recorded)
+    np.testing.assert_allclose(rows[:, :5], _implicit(), rtol=1e-10, atol=1e-12)
+    assert np.all(rows[:, 5] == 0.0)  # fmi2False at every step
+    assert summary["coupling"]["iterations"]["steps_not_converged"] == 0
+    _, plain = _run(_scenario(fmus, tmp_path, 'order = ["spring", "a", "b"]'), tmp_path, "plain", recorded)
+    assert np.all(plain[:, 5] == 1.0)

@@ -90,9 +90,6 @@ def load_description(path: Path):
     if md.coSimulation is None:
         raise FMUError(f"{path}: a Model Exchange FMU (no Co-Simulation interface): flexrobot's "
                        f"master runs FMI 2.0 Co-Simulation FMUs")
-    if md.coSimulation.needsExecutionTool:
-        raise FMUError(f"{path}: needs its exporting tool to run (needsExecutionTool = true), which "
-                       f"flexrobot's master does not start: run it where that tool is")
     _check_binary(path, md.coSimulation.modelIdentifier)
     return md
 
@@ -280,11 +277,14 @@ class FMUComponent:
         except Exception as exc:
             self.fmu = None
             detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
+            tool = (" (the FMU needs its exporting tool, needsExecutionTool = true: is that "
+                    "installed here?)") if md.coSimulation.needsExecutionTool else ""
             raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
-                                 + (f": {detail}" if detail else "")) from exc
+                                 + (f": {detail}" if detail else "") + tool) from exc
         self._raw_set, self._raw_get, self._raw_step = _hot_functions(self.unzipdir, md, self.fmu.dll)
         self._comp = self.fmu.component
         self._ctypes_comp = ctypes.c_void_p(self._comp)
+        self._no_set_prior = fmi2.fmi2True  #: until a saved state may be set again (get_state)
         self._call("setupExperiment", self.fmu.setupExperiment, None, t0, None)
         self._start = dict(start_values)
         if start_values:
@@ -338,11 +338,12 @@ class FMUComponent:
         self._t = t
         if self._dead:
             self._alive("doStep")
-        status = self._raw_step(self._comp, t, h, fmi2.fmi2True)
+        status = self._raw_step(self._comp, t, h, self._no_set_prior)
         if status > 1:
             self._status("doStep", status)
 
     def get_state(self):
+        self._no_set_prior = fmi2.fmi2False  # FMI 2.0: the steps that follow may be rolled back
         return self._call("getFMUstate", self.fmu.getFMUstate)
 
     def set_state(self, state) -> None:

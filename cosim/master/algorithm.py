@@ -149,7 +149,8 @@ class Master:
         self.iterations, self.tolerance = int(iterations), float(tolerance)
         self.plan = plan_order(components, self.connections, order)
         self.order = self.plan.order
-        if algorithm == "gauss-seidel" and self.plan.broken and order is None:
+        if algorithm == "gauss-seidel" and self.plan.broken and order is None and self.iterations == 1:
+            # (iterated, the broken connections carry the value the step converges to)
             warnings.warn(loop_warning(self.plan.broken), FlexrobotWarning, stacklevel=2)
         self.init_order = initialization_order(components, self.connections, self.order)
         self.observers: list[Observer] = list(observers)

@@ -3,20 +3,25 @@
  *
  *   -DMASS:   a point mass on a line, x' = v, v' = F / m, advanced exactly over a step with the
  *             force held: x += v h + F h^2 / (2 m), v += F h / m.
- *             Parameters m, x0, v0 (value references 0-2), input F (3), outputs x (4), v (5).
+ *             Parameters m, x0, v0 (value references 0-2), input F (3), outputs x (4), v (5),
+ *             and (6) the noSetFMUStatePriorToCurrentPoint of the last fmi2DoStep.
  *   -DSPRING: a spring-damper between two masses, F_a = -k (x_a - x_b) - c (v_a - v_b),
  *             F_b = -F_a, computed from the inputs when read (direct feedthrough).
  *             Parameters k, c (0-1), inputs x_a, v_a, x_b, v_b (2-5), outputs F_a, F_b (6-7).
  *
- * Like many FMUs from other tools they declare no output dependencies and cannot get or set
- * their state. Only Real variables; every other getter and setter answers fmi2Error.
+ * With MECHANICS_TOOL_MISSING in the environment, fmi2Instantiate fails as an FMU's does when
+ * the tool it needs (needsExecutionTool) is missing.
+ *
+ * Like many FMUs from other tools they declare no output dependencies. They can get and set
+ * their state (a copy of the instance); whether they say so is up to the model description.
+ * Only Real variables; every other getter and setter answers fmi2Error.
  */
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
 
 #ifdef MASS
-#define N_VARS 6
+#define N_VARS 7
 #else
 #define N_VARS 8
 #endif
@@ -54,6 +59,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)guid; (void)resources; (void)visible; (void)logging;
     if (type != fmi2CoSimulation || !cb) return NULL;
+    if (getenv("MECHANICS_TOOL_MISSING")) {  /* as an FMU whose exporting tool is not installed */
+        if (cb->logger) cb->logger(cb->componentEnvironment, name, fmi2Error, "logError", "cannot reach the tool");
+        return NULL;
+    }
     Instance *c = calloc(1, sizeof(Instance));
     if (!c) return NULL;
     c->cb = *cb;
@@ -120,11 +129,11 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *c = comp;
-    (void)noSetPrior;
 #ifdef MASS
     fmi2Real *r = c->r, a = r[3] / r[0];
     r[4] += r[5] * h + 0.5 * a * h * h;
     r[5] += a * h;
+    r[6] = noSetPrior;
 #endif
     c->time = t + h;
     return fmi2OK;
@@ -139,9 +148,30 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) REFUSED()
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) REFUSED()
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) REFUSED()
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) REFUSED()
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) REFUSED()
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) REFUSED()
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    Instance *copy = *s ? *s : malloc(sizeof(Instance));
+    if (!copy) return fmi2Error;
+    memcpy(copy, c, sizeof(Instance));
+    *s = copy;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    Instance *inst = c;
+    fmi2String name = inst->name;  /* the instance keeps its own name */
+    memcpy(inst, s, sizeof(Instance));
+    inst->name = name;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    (void)c;
+    free(*s);
+    *s = NULL;
+    return fmi2OK;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) REFUSED()
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) REFUSED()
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) REFUSED()
