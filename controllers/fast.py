@@ -44,6 +44,7 @@ from numba import njit
 from ..plant.decomposition import _base_manifold, fast_model
 from ..plant.model import N_Q, P_KB, rest_state
 from ..contract import StepError
+from .kernels import matrix, pack, vector
 from .params import FastParams
 from .sampled import Predictor, dlqr, plant_linear_model, zoh
 from .slow import lqr
@@ -91,9 +92,9 @@ class FastController:
         self.K_f = fast_gain(p) if p.enable_fast else np.zeros((2, 6))
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
-        P = p.nominal  # what _fast_output takes after (u, y)
-        self._args = (P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
-                      p.enable_fast)
+        P = p.nominal  # what _fast_output takes after (u, y), packed (controllers.kernels)
+        self._args = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
+                          [p.enable_fast])
         d = p.input_delay
         self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
@@ -133,13 +134,16 @@ class FastController:
 
 
 @njit(cache=True)
-def _fast_output(u, y, p, G, K_f, scale, gains, enable_fast):
+def _fast_output(u, y, data, index):
     """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample from u = [tau_0, tau_ns (2), x (20)]
-    into y = [tau_m (2), tau_nf (2)], with gains = [K_c (2), K_m (2)]; False (y unchanged) when
-    an input is not finite."""
+    into y = [tau_m (2), tau_nf (2)]; False (y unchanged) when an input is not finite. The
+    constants come packed (controllers.kernels): the nominal plant's p and G, K_f, scale,
+    gains = [K_c (2), K_m (2)] and [enable_fast]."""
     for i in range(u.size):
         if not np.isfinite(u[i]):
             return False
+    p, G, K_f = vector(data, index, 0), matrix(data, index, 1), matrix(data, index, 2)
+    scale, gains, enable_fast = vector(data, index, 3), vector(data, index, 4), vector(data, index, 5)[0] != 0
     tau_0, tau_ns, x = u[0], u[1:3], u[3:]
     K_c, K_m = gains[0:2], gains[2:4]
     sigma = x[8:10] - x[2:4]

@@ -44,6 +44,7 @@ from numba import njit
 from ..plant.decomposition import slow_model
 from ..plant.model import rest_state
 from ..contract import StepError
+from .kernels import matrix, pack, vector
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
 from .sampled import Predictor, dlqr, zoh
 
@@ -189,13 +190,16 @@ def _slow_advance(w, Ad, Bd, last):
 
 
 @njit(cache=True)
-def _slow_step(t, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
-               anti_windup, Ad, Bd):
-    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call."""
-    bad = _slow_sample(t, t, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
-                       anti_windup)
+def _slow_step(t, m, y, w, last, data, index, flags):
+    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call.
+    The constants come packed (controllers.kernels): offset, cos, sin, kw, K_s, C, gains, Ad,
+    Bd and [phi] in data, index; flags = [eh, enable_rc, anti_windup]."""
+    bad = _slow_sample(t, t, m, y, w, last, vector(data, index, 0), matrix(data, index, 1),
+                       matrix(data, index, 2), vector(data, index, 3), matrix(data, index, 4),
+                       matrix(data, index, 5), matrix(data, index, 6), flags[0],
+                       vector(data, index, 9)[0], flags[1] != 0, flags[2] != 0)
     if bad < 0:
-        _slow_advance(w, Ad, Bd, last)
+        _slow_advance(w, matrix(data, index, 7), matrix(data, index, 8), last)
     return bad
 
 
@@ -255,8 +259,9 @@ class SlowController:
             self._Ad, self._Bd = (np.ascontiguousarray(M) for M in zoh(self._A, self._B, h))
             self._h = h
             p = self.params  # what _slow_step takes after (t, m, y, w, last), fixed for this h
-            self._step_args = (*self._traj, self.K_s, self._C, self.gains, self._eh, p.boundary_layer,
-                               p.enable_rc, p.anti_windup, self._Ad, self._Bd)
+            flags = np.array([self._eh, p.enable_rc, p.anti_windup], dtype=np.int64)
+            self._step_args = (*pack(*self._traj, self.K_s, self._C, self.gains, self._Ad, self._Bd,
+                                     [p.boundary_layer]), flags)
 
     def sample_into(self, t, m, y, t_law=None) -> int:
         """The sample at t from the slow state m = [q, dq, delta, ddelta] (14,) into y (15,), the
