@@ -66,8 +66,10 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
 
 def warm_up(scenario: Scenario, notify=None, after: float = 1.0) -> None:
     """Compile the kernels of the built-in units the scenario uses (numba, cached on disk: long
-    only on a first run) by one step of each with its defaults; the FMUs of a Python host share
-    them. ``notify`` hears of it when it takes longer than ``after`` seconds."""
+    only on a first run), or load them in this process, by two steps of each with its defaults
+    (a unit's first step takes another path than the steps after it) and a read of its lazy
+    outputs, so that the run's own steps pay neither; the FMUs of a Python host share them.
+    ``notify`` hears of it when it takes longer than ``after`` seconds."""
     mids = sorted({s.fmu for s in scenario.components.values() if s.builtin})
     if not mids:
         return
@@ -83,7 +85,9 @@ def warm_up(scenario: Scenario, notify=None, after: float = 1.0) -> None:
     for mid in mids:
         unit = unit_class(mid)()
         unit.initialize(0.0)
-        unit.do_step(0.0, scenario.step_size)
+        for k in range(2):
+            unit.do_step(k * scenario.step_size, scenario.step_size)
+        unit.refresh_outputs()
     if timer:
         timer.cancel()
         timer.join()
