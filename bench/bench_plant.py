@@ -20,7 +20,7 @@ tests/test_plant.py. Wall times are the best of several repeats (the machine is 
 """
 
 import argparse
-import time
+import timeit
 
 import numpy as np
 from numba import njit
@@ -49,12 +49,7 @@ TIGHT = dict(method="dopri5", rtol=1e-12, atol=1e-15)
 
 
 def best_of(n_repeat, fn):
-    times = []
-    for _ in range(n_repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+    return min(timeit.repeat(fn, number=1, repeat=n_repeat))
 
 
 @njit(cache=True)

@@ -31,7 +31,7 @@ Candidates (the tableau sources):
 """
 
 import argparse
-import time
+import timeit
 
 import numpy as np
 from numba import njit
@@ -187,12 +187,7 @@ def _dopri5_run(x0, u, p, G, h, steps, rtol, atol, A, B, E):
 
 
 def best_of(n_repeat, fn):
-    times = []
-    for _ in range(n_repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+    return min(timeit.repeat(fn, number=1, repeat=n_repeat))
 
 
 def error_and_drift(X, ref):

@@ -3,10 +3,9 @@
 Calling a numba kernel from Python costs about 0.085 us per array argument (the dispatcher
 types each one), as much as some of the kernels' arithmetic; so a controller hands its per-step
 kernel its constant arrays (gains, discretized matrices, trajectory coefficients) packed:
-:func:`pack` copies them into one float array, each from a 64-byte boundary, with an index of
-(offset, rows, columns) per array, and :func:`matrix` / :func:`vector` give array i back inside
-the kernel as a view. The values, their layout (C order) and so the arithmetic are those of the
-arrays packed.
+:func:`pack` copies them into one float array, with an index of (offset, rows, columns) per
+array, and :func:`matrix` / :func:`vector` give array i back inside the kernel as a view. The
+values, their layout (C order) and so the arithmetic are those of the arrays packed.
 """
 
 from __future__ import annotations
@@ -14,20 +13,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_ALIGN = 8  #: doubles (64 bytes)
-
-
 def pack(*arrays) -> tuple[np.ndarray, np.ndarray]:
-    """(data, index): the arrays' values in one C-contiguous float array and (offset, rows,
-    columns) of each (a vector is one row)."""
+    """(data, index): the arrays' values one after the other in one float array, and (offset,
+    rows, columns) of each (a vector is one row)."""
     arrays = [np.asarray(a, dtype=float) for a in arrays]
     shapes = [a.shape if a.ndim == 2 else (1, a.size) for a in arrays]
-    offsets = np.cumsum([0] + [-(-r * c // _ALIGN) * _ALIGN for r, c in shapes])
-    raw = np.zeros(int(offsets[-1]) + _ALIGN)
-    start = (-raw.ctypes.data // 8) % _ALIGN  # the first 64-byte boundary in raw
-    data = raw[start:start + int(offsets[-1])]
-    for a, o in zip(arrays, offsets):
-        data[o:o + a.size] = a.ravel()
+    offsets = np.cumsum([0] + [a.size for a in arrays])
+    data = np.concatenate([a.ravel() for a in arrays])
     index = np.array([(o, r, c) for o, (r, c) in zip(offsets[:-1], shapes)], dtype=np.int64)
     return data, index
 

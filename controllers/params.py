@@ -94,16 +94,12 @@ class SlowParams:
 
     def __post_init__(self):
         _check_delay(self)
-        for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b"):
+        given = ("gamma",) if self.gamma is not None else ()  # None: from eq. 42
+        for name in ("K_0", "K_1", "K_2", "Q_0", "Q_k", "a", "b") + given:
             v = _vec3(getattr(self, name), name)
             if np.any(v < 0):
                 raise ParameterError(f"{name} = {tuple(v.tolist())} must not be negative", name)
             object.__setattr__(self, name, tuple(v))
-        if self.gamma is not None:
-            g = _vec3(self.gamma, "gamma")
-            if np.any(g < 0):
-                raise ParameterError(f"gamma = {tuple(g.tolist())} must not be negative", "gamma")
-            object.__setattr__(self, "gamma", tuple(g))
         if int(self.N) != self.N or self.N < 0:
             raise ParameterError(f"N = {self.N!r} must be a non-negative integer", "N")
         check_weights(self, ("gamma_margin", "gamma_floor", "boundary_layer", "Qs_delta", "Qs_e",

@@ -9,11 +9,10 @@ from __future__ import annotations
 import ast
 import math
 from dataclasses import replace
-from importlib import resources
 from pathlib import Path
 
 from ..contract import ScenarioError
-from ..cosim.scenario import load_scenario, read_toml, shipped_scenarios
+from ..cosim.scenario import load_scenario, read_toml, scenario_path, shipped_scenarios
 from ..cosim.scenario.schema import schema_problems
 from ..cosim.scenario.validate import close
 from . import designs
@@ -27,20 +26,7 @@ SHIPPED_FOLDER = "sweeps"  #: of the package flexrobot.scenarios
 
 def shipped_sweeps() -> dict[str, Path]:
     """name -> file of every sweep shipped with flexrobot (scenarios/sweeps/)."""
-    root = resources.files("flexrobot.scenarios") / SHIPPED_FOLDER
-    return {p.name[:-5]: Path(str(p)) for p in sorted(root.iterdir(), key=lambda p: p.name)
-            if p.name.endswith(".toml")}
-
-
-def sweep_path(source) -> Path:
-    """The file a sweep source names: a path, or a shipped sweep's name."""
-    path = Path(source)
-    if path.exists() or path.suffix or len(path.parts) > 1:
-        return path
-    shipped = shipped_sweeps()
-    if str(source) in shipped:
-        return shipped[str(source)]
-    raise ScenarioError(str(source), [f"no such file, and no shipped sweep of that name{close(str(source), shipped)}"])
+    return shipped_scenarios(SHIPPED_FOLDER)
 
 
 def quoted(section: str, key: str) -> str:
@@ -58,7 +44,7 @@ class Problems(list):
 def load_sweep(source) -> Sweep:
     """Read and validate a sweep file (a path, or a shipped sweep's name); raise ScenarioError
     listing every problem."""
-    path = sweep_path(source)
+    path = scenario_path(source, SHIPPED_FOLDER, "sweep")
     raw = read_toml(path)
     problems = Problems(schema_problems(raw, SWEEP_SCHEMA))
     if problems:

@@ -22,23 +22,26 @@ from .spec import Scenario
 SHIPPED_PACKAGE = "flexrobot.scenarios"
 
 
-def shipped_scenarios() -> dict[str, Path]:
-    """name -> file of every scenario shipped with flexrobot."""
+def shipped_scenarios(folder: str = "") -> dict[str, Path]:
+    """name -> file of every scenario shipped with flexrobot (of its subfolder ``folder``, such
+    as the sweeps')."""
     root = resources.files(SHIPPED_PACKAGE)
+    root = root / folder if folder else root
     return {p.name[:-5]: Path(str(p)) for p in sorted(root.iterdir(), key=lambda p: p.name)
             if p.name.endswith(".toml")}
 
 
-def scenario_path(source) -> Path:
-    """The file a scenario source names: a path, or a shipped scenario's name."""
+def scenario_path(source, folder: str = "", kind: str = "scenario") -> Path:
+    """The file a source names: a path, or the name of a file shipped_scenarios(folder) lists."""
     path = Path(source)
     if path.exists() or path.suffix or len(path.parts) > 1:
         return path
-    shipped = shipped_scenarios()
+    shipped = shipped_scenarios(folder)
     if str(source) in shipped:
         return shipped[str(source)]
-    raise ScenarioError(str(source), [f"no such file, and no shipped scenario of that name"
-                                      f"{validate.close(str(source), shipped)} (flexrobot scenarios lists them)"])
+    hint = "" if folder else " (flexrobot scenarios lists them)"
+    raise ScenarioError(str(source), [f"no such file, and no shipped {kind} of that name"
+                                      f"{validate.close(str(source), shipped)}{hint}"])
 
 
 def read_toml(path: Path) -> dict:
