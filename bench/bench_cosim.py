@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from flexrobot.contract import catalogue
-from flexrobot.cosim import Master, ensure_fmus, load_scenario, make_components, run_scenario
-from flexrobot.cosim.scenario.ssp import export_ssp
+from flexrobot.cosim import Master, ensure_fmus, make_components
+from flexrobot.robot import export_ssp, load_scenario, run_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper-ilrci.toml"
 GOALS = {"direct": 0.4, "fmpy": 1.0}  #: s of master wall time for the 20 s paper scenario
@@ -84,7 +84,7 @@ def part_costs(scenario, comps, n_steps):
     spent = {}
     for k in range(n_steps):
         t = scenario.start_time + k * h
-        for name, (gather, inbuf, push, step, pull, _) in zip(m.order, m._loop):
+        for name, (gather, inbuf, push, step, pull, _) in zip(m.order, m.algorithm.ports):
             a = clock()
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
@@ -97,7 +97,7 @@ def part_costs(scenario, comps, n_steps):
             spent[f"{name} step"] = spent.get(f"{name} step", 0) + c - b
             spent[f"{name} exchange"] = spent.get(f"{name} exchange", 0) + b - a + d - c
         a = clock()
-        m._check(t + h)
+        m.check(t + h)
         b = clock()
         for obs in m.observers:
             obs.step_complete(m, k, t + h)

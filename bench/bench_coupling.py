@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from flexrobot.contract import FlexrobotWarning
-from flexrobot.cosim import run_scenario
+from flexrobot.robot import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 G, Y0, H, T_END = 1.5, 0.3, 0.01, 2.0

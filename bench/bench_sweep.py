@@ -57,7 +57,7 @@ def on_cluster(n_workers: int, path: Path, engine: str, repeats: int, tmp: Path)
 def plain_loop(path: Path, engine: str, repeats: int) -> tuple[float, float]:
     """Best (time, sum of the runs' master wall times) of the same runs, one after the other,
     with run_scenario in this process."""
-    from flexrobot.cosim.run import run_scenario
+    from flexrobot.robot.run import run_scenario
     from flexrobot.sweeps import load_sweep, plan
 
     sweep = load_sweep(path)

@@ -51,7 +51,7 @@ class Runs:
         self.tmp, self.cache = tmp, {}
 
     def __call__(self, scenario: str, overrides: dict | None = None):
-        from flexrobot.cosim import run_scenario
+        from flexrobot.robot import run_scenario
 
         key = (scenario, json.dumps(overrides or {}, sort_keys=True))
         if key not in self.cache:

@@ -227,9 +227,9 @@ def open_loop(t_end, cost_steps, repeat):
 
 
 def closed_loop_study(t_end):
-    from flexrobot.cosim.paper import closed_loop
-    from flexrobot.cosim.run import run_scenario
-    from flexrobot.cosim.scenario import load_scenario
+    from flexrobot.robot.paper import closed_loop
+    from flexrobot.robot.run import run_scenario
+    from flexrobot.robot import load_scenario
 
     scenario = "scenarios/paper-ilrci.toml"
     print(f"\n{scenario}, direct engine, {t_end:g} s")

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from flexrobot.controllers.loopmap import loop_growth
-from flexrobot.cosim.paper import closed_loop
-from flexrobot.cosim import run_scenario
+from flexrobot.robot.paper import closed_loop
+from flexrobot.robot import run_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexrobot.controllers.slow import gamma_eq42
+from flexrobot.controllers.slow import input_bound
 from flexrobot.controllers.units import SlowUnit
-from flexrobot.cosim.paper import closed_loop
+from flexrobot.robot.paper import closed_loop
 
 Q = ("q_0", "q_1", "q_2")
 DELTA = ("delta_11", "delta_12", "delta_21", "delta_22")
@@ -137,10 +137,7 @@ class Run:
 
 def torque_bound(slow: dict) -> np.ndarray:
     """k_0 + k_1 + k_2 + gamma per axis (eq. 49) for slow start values."""
-    u = SlowUnit(**slow)
-    p = u.slow_params()
-    gamma = gamma_eq42(p) if p.gamma is None else np.array(p.gamma)
-    return np.add(np.add(p.K_0, p.K_1), p.K_2) + gamma
+    return input_bound(SlowUnit(**slow).slow_params())
 
 
 def run(t_end=20.0, h=1e-3, slow=None, fast=None, integrator="rk4", record_every=None,

@@ -53,7 +53,7 @@ def _build(args) -> int:
 
 
 def _check(args) -> int:
-    from ..cosim.check import check_fmu
+    from ..robot.physics import check_fmu
 
     results = check_fmu(args.fmu)
     for r in results:
@@ -64,7 +64,7 @@ def _check(args) -> int:
 
 
 def _export(args) -> int:
-    from ..cosim.scenario.ssp import export_ssp
+    from ..robot.scenario import export_ssp
 
     if args.ssp.suffix.lower() != ".ssp":
         raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
@@ -85,15 +85,15 @@ def _scenarios(args) -> int:
 
 def _run(args) -> int:
     from ..cosim.results import default_results_dir
-    from ..cosim.run import run_scenario
-    from ..cosim.scenario import load_scenario
+    from ..robot.run import run_scenario
+    from ..robot.scenario import load_scenario
 
     overrides = _overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     if args.explain:
         return _explain(scenario, args)
     out = args.out or default_results_dir(scenario.name, overrides, args.engine)
-    summary = run_scenario(args.scenario, overrides, out_dir=out, engine=args.engine,
+    summary = run_scenario(scenario, out_dir=out, engine=args.engine,
                            fmu_dir=args.fmu_dir, checks=not args.no_checks,
                            progress=not args.quiet and sys.stderr.isatty(), notify=_tell,
                            animation=True if args.animate else None)
@@ -112,7 +112,7 @@ def _run(args) -> int:
 
 
 def _animate(args) -> int:
-    from ..visuals.animate import animate_results
+    from ..robot.animation import animate_results
 
     anim = animate_results(args.results_dir, args.out, scale=args.scale, joint_scale=args.joint_scale,
                            fps=args.fps, speed=args.speed)
@@ -139,10 +139,11 @@ def _sweep(args) -> int:
 
 def _explain(scenario, args) -> int:
     from ..cosim.components import make_components
-    from ..cosim.master import coupling_report
+    from ..cosim.master import coupling_report, make_algorithm
 
     comps = make_components(scenario, args.engine, args.fmu_dir)
-    report = coupling_report(comps, scenario.connections, scenario.algorithm, scenario.order)
+    algorithm = make_algorithm(scenario.algorithm, scenario.iterations, scenario.tolerance)
+    report = coupling_report(comps, scenario.connections, algorithm, scenario.order)
     print(f"{scenario.name}: {report['algorithm']}, evaluation order: {' -> '.join(report['order'])}")
     for row in report["connections"]:
         note = " (breaks an algebraic loop)" if row.get("breaks_loop") else ""
@@ -151,6 +152,8 @@ def _explain(scenario, args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ..cosim.components import ENGINES
+
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show the traceback of an error")
@@ -176,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or the name "
                                     "of a shipped scenario (flexrobot scenarios lists them)")
     p.add_argument("--out", type=Path, help="results folder (default results/<name>[--<overrides>][--<engine>])")
-    p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
+    p.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
                    help="fmpy: the FMUs (default); direct: the same units in-process")
     p.add_argument("--fmu-dir", type=Path, default=None, help="where the built-in FMUs are built (default build/fmus)")
     overrides(p)
@@ -192,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                           "scheduler file); default: a local cluster")
     p.add_argument("--workers", type=int, metavar="N", help="local cluster: N worker processes (default: one per "
                                                             "core); with --scheduler: wait for N workers")
-    p.add_argument("--engine", choices=("fmpy", "direct"), default="fmpy",
+    p.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
                    help="fmpy: the FMUs (default); direct: the same units in-process")
     p.add_argument("--out", type=Path, help="results folder (default results/sweeps/<name>)")
     p.add_argument("--resume", action="store_true", help="run only the runs that runs.csv in --out lacks")

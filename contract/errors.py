@@ -18,6 +18,7 @@
     ├── CosimError                      the master could not go on
     │   └── ComponentError              a component failed: names it, the time and the reason
     ├── BuildError (RuntimeError)       the FMUs could not be built
+    ├── RegistryError (RuntimeError)    an installed package registers a unit wrongly
     └── FlexrobotWarning (UserWarning)  base of flexrobot's warnings
         └── SSPWarning                  something of a scenario that other tools will not see
 
@@ -97,6 +98,10 @@ class BuildError(FlexrobotError, RuntimeError):
     """The FMUs could not be built."""
 
 
+class RegistryError(FlexrobotError, RuntimeError):
+    """An installed package registers a unit wrongly (contract/registry.py)."""
+
+
 class FlexrobotWarning(FlexrobotError, UserWarning):
     """Base of flexrobot's warnings (``warnings.warn(..., FlexrobotWarning)``)."""
 
@@ -106,5 +111,5 @@ class SSPWarning(FlexrobotWarning):
 
 
 __all__ = ["BuildError", "ComponentError", "CosimError", "FMUError", "FlexrobotError",
-           "FlexrobotWarning", "IntegrationError", "ParameterError", "ResultsError", "SSPWarning",
-           "ScenarioError", "StepError", "UnitError", "UsageError", "UserError"]
+           "FlexrobotWarning", "IntegrationError", "ParameterError", "RegistryError", "ResultsError",
+           "SSPWarning", "ScenarioError", "StepError", "UnitError", "UsageError", "UserError"]

@@ -129,6 +129,7 @@ class Unit:
     INPUTS: tuple[str, ...] = ()  #: the inputs in declaration order: the layout of ``u``
     OUTPUTS: tuple[str, ...] = ()  #: the outputs in declaration order: the layout of ``y``
     DECLARED: dict = {}  #: name -> Variable
+    SLOTS: dict = {}  #: input or output name -> ("u", index) or ("y", index): where its value is
     #: outputs y[LAZY_FROM:] are computed only when read (by refresh_outputs), not at every step
     LAZY_FROM: int | None = None
 
@@ -137,7 +138,7 @@ class Unit:
         cls.DECLARED = {v.name: v for v in cls.VARIABLES}
         cls.INPUTS = tuple(v.name for v in cls.VARIABLES if v.causality == "input")
         cls.OUTPUTS = tuple(v.name for v in cls.VARIABLES if v.causality == "output")
-        cls._SLOT = {**{n: ("u", i) for i, n in enumerate(cls.INPUTS)},
+        cls.SLOTS = {**{n: ("u", i) for i, n in enumerate(cls.INPUTS)},
                      **{n: ("y", i) for i, n in enumerate(cls.OUTPUTS)}}
 
     def __init__(self, **start):
@@ -152,12 +153,19 @@ class Unit:
 
     # ---- values by name --------------------------------------------------------------------
     def __getitem__(self, name):
-        slot = self._SLOT.get(name)
+        slot = self.SLOTS.get(name)
         if slot is None:
             return self.values[name]
         if slot[0] == "y" and self.LAZY_FROM is not None and slot[1] >= self.LAZY_FROM:
             self.refresh_outputs()
         return float(getattr(self, slot[0])[slot[1]])
+
+    def keep_outputs_in(self, out: np.ndarray) -> None:
+        """Keep the outputs in ``out`` (float64, one per output) from now on: an engine's array
+        (the master's bus), which the unit's steps then write straight into. Call it before
+        ``initialize``, which builds what the steps write through."""
+        out[:] = self.y
+        self.y = out
 
     def refresh_outputs(self) -> None:
         """Bring the lazy outputs y[LAZY_FROM:] up to date (a unit with LAZY_FROM overrides it)."""
@@ -171,7 +179,7 @@ class Unit:
         if var is None:
             raise ParameterError(f"{type(self).__name__} has no variable {name!r}")
         value = var.coerce(value)
-        slot = self._SLOT.get(name)
+        slot = self.SLOTS.get(name)
         if slot is None:
             self.values[name] = value
         else:
@@ -233,6 +241,23 @@ class Unit:
 
     def step(self, t: float, h: float) -> None:  # pragma: no cover - interface
         raise NotImplementedError
+
+
+def xml_value(value, type_: str) -> str:
+    """A value of an FMI type as FMI and SSP XML files write it: a Real as the shortest text that
+    reads back as the same double (NaN, INF, -INF), a Boolean as true / false."""
+    if type_ == "Real":
+        v = float(value)
+        if math.isnan(v):
+            return "NaN"
+        if math.isinf(v):
+            return "INF" if v > 0 else "-INF"
+        return repr(v)
+    if type_ == "Boolean":
+        return "true" if value else "false"
+    if type_ in ("Integer", "Enumeration"):
+        return str(int(value))
+    return str(value)
 
 
 def variable_infos(variables) -> dict[str, VarInfo]:

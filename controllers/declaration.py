@@ -7,7 +7,7 @@ them). Every default comes from :class:`SlowParams` / :class:`FastParams`.
 
 from __future__ import annotations
 
-from ..contract import ParameterError, Variable
+from ..contract import ParameterError, Registration, Variable
 from ..plant.declaration import STATE_NAMES, plant_parameter_variables, plant_params_from, state_unit
 from .params import FastParams, SlowParams
 from .trajectory import Trajectory
@@ -167,3 +167,14 @@ def fast_params(values: dict) -> FastParams:
                           design_step=v["design_step"], input_delay=v["input_delay"])
     except ValueError as exc:
         raise _unit_error(exc, v) from exc
+
+
+#: the controllers' registrations as units (pyproject.toml's entry points flexrobot.units)
+SLOW_REGISTRATION = Registration(
+    "SlowRLC", "Slow-subsystem input-limited repetitive learning controller ILRC / ILRCI",
+    variables=f"{__name__}:SLOW_VARIABLES", check=f"{__name__}:slow_params",
+    unit="flexrobot.controllers.units:SlowUnit")
+FAST_REGISTRATION = Registration(
+    "FastLQR", "Fast-subsystem LQR and joint flexibility compensation",
+    variables=f"{__name__}:FAST_VARIABLES", check=f"{__name__}:fast_params",
+    unit="flexrobot.controllers.units:FastUnit")

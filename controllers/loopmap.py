@@ -2,7 +2,8 @@
 its linearization about rest at the target: the analysis behind docs/reproduction.md.
 
 One step of the loop takes X_k = [x (20), the controllers' evolving states and the outputs in
-transit] to X_k+1 the way a fixed-step master does (cosim/engine.py states the same contract):
+transit] to X_k+1 the way a fixed-step master does (cosim/master/execution.py and
+cosim/master/algorithms/ state the same contract):
 
 * ``delay = 0`` (Gauss-Seidel): slow reads x_k, fast reads x_k and the slow torques just
   computed, the plant integrates over [t_k, t_k+1) the torques computed from x_k;

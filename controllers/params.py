@@ -57,7 +57,7 @@ class SlowParams:
 
     Diagonal gains as 3-vectors [base, joint 1, joint 2]. ``gamma = None`` takes eq. 42: gamma_i =
     ``gamma_margin`` max_t |tau_d,i(t)| + ``gamma_floor`` (k_0,i + k_1,i + k_2,i), with tau_d of
-    eq. 40 along q_d on the nominal model at delta = 0 (errata.md; the paper gives no value).
+    eq. 40 along q_d on the nominal model at delta = 0 (docs/paper-corrections.md; the paper gives no value).
     LQR weights of the virtual force (eq. 77): Q_s = diag(Qs_delta I_4, Qs_e I_3, Qs_ddelta I_4,
     Qs_de I_3), R_s = Rs I_3 (the paper gives none; Qs_ddelta = 300 is from docs/reproduction.md,
     with 1 the virtual force has no measurable effect). The design model is the slow model

@@ -68,6 +68,16 @@ def gamma_eq42(params: SlowParams, samples: int = 200) -> np.ndarray:
     return params.gamma_margin * np.abs(tau_d).max(axis=0) + params.gamma_floor * k_sum
 
 
+def saturation_bounds(params: SlowParams) -> np.ndarray:
+    """gamma (3,), N.m: as given, or from eq. 42 (gamma_eq42) when the parameters leave it unset."""
+    return gamma_eq42(params) if params.gamma is None else np.array(params.gamma, dtype=float)
+
+
+def input_bound(params: SlowParams) -> np.ndarray:
+    """k_0,i + k_1,i + k_2,i + gamma_i (3,), N.m: the bound of abs(tau_oj,i) (eq. 49)."""
+    return np.add(np.add(params.K_0, params.K_1), params.K_2) + saturation_bounds(params)
+
+
 def virtual_force_model(params: SlowParams):
     """(A_s, B_s) of eq. 75 (14x14, 14x3) at the target offset, at rest, nominal model.
 
@@ -210,8 +220,7 @@ class SlowController:
     def __init__(self, params: SlowParams | None = None):
         p = SlowParams() if params is None else params
         self.params = p
-        gamma = gamma_eq42(p) if p.gamma is None else np.array(p.gamma)
-        self.gains = np.array([p.K_0, p.K_1, p.K_2, gamma], dtype=float)  # (4, 3) for the kernel
+        self.gains = np.array([p.K_0, p.K_1, p.K_2, saturation_bounds(p)], dtype=float)  # (4, 3) for the kernel
         self.K_0, self.K_1, self.K_2, self.gamma = self.gains
         self.K_s = virtual_force_gain(p) if p.enable_virtual_force else np.zeros((3, 14))
         tr = p.trajectory

@@ -1,9 +1,10 @@
-"""``flexrobot build``: the three FMUs from the installed flexrobot packages, with pythonfmu.
+"""``flexrobot build``: an FMU of every registered unit (:func:`flexrobot.contract.units`: the
+plant and the two controllers, and any unit another package registers), with pythonfmu.
 
 Each FMU bundles ``flexrobot.contract``, ``flexrobot.plant``, ``flexrobot.controllers`` and
-``flexrobot.fmus`` under
-``resources/flexrobot/`` (byte-identical in the three FMUs of one build, checked at run time by
-a code hash) and a generated entry script with a unique module name ``flexrobot_fmu_<id>``.
+``flexrobot.fmus`` under ``resources/flexrobot/`` (byte-identical in the FMUs of one build, checked
+at run time by a code hash), the package of a unit registered from outside flexrobot, and a
+generated entry script with a unique module name ``flexrobot_fmu_<id>``.
 ``build-info.json`` beside the FMUs records the code hash, so that stale FMUs are rebuilt.
 Each FMU then gets the native loader (cosim/native), where a C compiler is found.
 """
@@ -11,6 +12,7 @@ Each FMU then gets the native loader (cosim/native), where a C compiler is found
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import json
 import shutil
@@ -18,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..contract import BUILTINS, BuildError
+from ..contract import BuildError, units
 from ..fmus.adapter import BUNDLED_PACKAGES, code_hash, imported_code
 from .native import add_native_loader, loader_hash
 
@@ -56,8 +58,16 @@ def _stage(dest: Path) -> str:
     return code_hash({name: dest / "flexrobot" / name for name in BUNDLED_PACKAGES})
 
 
+def _package_folder(package: str) -> Path:
+    """The folder of an importable top-level package."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        raise BuildError(f"the registered unit's package {package!r} is not an importable package folder")
+    return Path(list(spec.submodule_search_locations)[0])
+
+
 def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
-    """Build FlexibleSpaceRobot.fmu, SlowRLC.fmu and FastLQR.fmu into out_dir."""
+    """Build ``<model identifier>.fmu`` of every registered unit into out_dir."""
     from pythonfmu.builder import FmuBuilder
 
     out = Path(out_dir)
@@ -68,15 +78,17 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
         digest = _stage(tmp / "stage")
         scripts = tmp / "scripts"
         scripts.mkdir()
-        for mid, builtin in BUILTINS.items():
-            module, cls = builtin.unit.split(":")
+        for mid, registration in units().items():
+            module, cls = registration.unit.split(":")
             script = scripts / f"flexrobot_fmu_{mid}.py"
             script.write_text(_SCRIPT.format(mid=mid, module=module, cls=cls, code_hash=digest,
-                                             description=builtin.description))
+                                             description=registration.description))
+            files = [tmp / "stage" / "flexrobot"]
+            if registration.package != "flexrobot":
+                files.append(_package_folder(registration.package))
             try:
                 with contextlib.redirect_stdout(io.StringIO()):
-                    path = FmuBuilder.build_FMU(script, dest=out / f"{mid}.fmu",
-                                                project_files=[tmp / "stage" / "flexrobot"],
+                    path = FmuBuilder.build_FMU(script, dest=out / f"{mid}.fmu", project_files=files,
                                                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
             except Exception as exc:  # pythonfmu raises bare exceptions
                 raise BuildError(f"building {mid}.fmu failed: {exc}") from exc
@@ -88,14 +100,15 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
 
 
 def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:
-    """True when out_dir holds the three FMUs built from the flexrobot code imported now."""
+    """True when out_dir holds the FMUs of every registered unit, built from the flexrobot code
+    imported now."""
     out = Path(out_dir)
     try:
         info = json.loads((out / INFO_FILE).read_text())
     except (OSError, ValueError):
         return False
     return (info.get("code_hash") == imported_code()[0] and info.get("loader_hash") == loader_hash()
-            and all((out / f"{mid}.fmu").is_file() for mid in BUILTINS))
+            and all((out / f"{mid}.fmu").is_file() for mid in units()))
 
 
 def ensure_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Path]:
@@ -103,7 +116,7 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Pat
     before and after a build)."""
     out = Path(out_dir)
     if fmus_up_to_date(out):
-        return {mid: out / f"{mid}.fmu" for mid in BUILTINS}
+        return {mid: out / f"{mid}.fmu" for mid in units()}
     if notify:
         notify(f"building the FMUs in {out} (missing, or built from other code) ...")
     start = time.perf_counter()

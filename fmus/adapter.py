@@ -5,7 +5,7 @@ variability, SI units with UnitDefinitions, descriptions, start values, min/max,
 dependencies, initial unknowns, default experiment, an Enumeration type per Enumeration
 variable). Value references are the declaration order.
 
-Robustness (FMI-NOTES.md): no Python exception leaves a callback. A failure (bad parameter at
+Robustness (docs/fmu-robustness.md): no Python exception leaves a callback. A failure (bad parameter at
 initialization, non-finite input, diverging integration, foreign flexrobot code in the process)
 is logged with ``%`` escaped, and every later ``do_step`` returns False (fmi2Discard), after which
 terminate and free are safe. The complete unit state (values and internal state) is saved by
@@ -29,7 +29,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 
-from ..contract import Unit
+from ..contract import Unit, xml_value
 from .units import UNIT_DEFINITIONS
 
 #: the flexrobot packages an FMU bundles (byte-identical in the three FMUs of one build)
@@ -97,7 +97,7 @@ class UnitSlave(Fmi2Slave):
         self.unit = unit = self.UNIT()
         self._names = [v.name for v in self.UNIT.VARIABLES]  # by value reference
         # value reference -> ("u" | "y", index) for inputs and outputs: the arrays of the hot path
-        self._slots = [unit._SLOT.get(name) for name in self._names]
+        self._slots = [unit.SLOTS.get(name) for name in self._names]
         self._real_plans: dict = {}
         self.failure: str | None = None
         self.start_time = 0.0
@@ -342,13 +342,13 @@ def _scalar_variable(node, vr: int, var) -> None:
     sv = SubElement(node, "ScalarVariable", attrs)
     type_attrs = {"declaredType": _enum_type(var)} if var.items else {}
     if var.causality != "output":
-        type_attrs["start"] = _xml_value(var.info().start, var.type)
+        type_attrs["start"] = xml_value(var.info().start, var.type)
     if var.type == "Real" and var.unit:
         type_attrs["unit"] = var.unit
     if var.type in ("Real", "Integer", "Enumeration"):
         for bound in ("min", "max"):
             if getattr(var, bound) is not None:
-                type_attrs[bound] = _xml_value(getattr(var, bound), var.type)
+                type_attrs[bound] = xml_value(getattr(var, bound), var.type)
     SubElement(sv, var.type, type_attrs)
 
 
@@ -373,13 +373,3 @@ def _text(what) -> str:
 def _enum_type(var) -> str:
     """The name of an Enumeration variable's type in TypeDefinitions."""
     return f"{var.name}_type"
-
-
-def _xml_value(value, type_: str) -> str:
-    if type_ == "Real":
-        return f"{float(value):.17g}"
-    if type_ == "Boolean":
-        return "true" if value else "false"
-    if type_ in ("Integer", "Enumeration"):
-        return str(int(value))
-    return str(value)

@@ -3,15 +3,15 @@
 
 from __future__ import annotations
 
-from ..contract import BUILTINS, declaration
+from ..contract import declaration, units
 from .adapter import FAILED_VARIABLE
 
 _HEADER = """# The FMUs and their variables
 
 Generated from the unit declarations by `python -m flexrobot.fmus.reference`; do not edit.
 
-Three FMI 2.0 Co-Simulation FMUs, built by `flexrobot build` (into `build/fmus/`); `vr` is the
-value reference. Outputs marked *feedthrough* depend on the inputs
+One FMI 2.0 Co-Simulation FMU per registered unit (entry points `flexrobot.units`), built by
+`flexrobot build` (into `build/fmus/`); `vr` is the value reference. Outputs marked *feedthrough* depend on the inputs
 within a step (the controllers compute them from their inputs at the start of the step); the
 plant's do not. Parameters are fixed (set before initialization); an Enumeration takes an item
 name in scenario files and its position (from 1) in an FMU. Every FMU also has a local Boolean
@@ -35,9 +35,9 @@ def _row(vr: int, v) -> str:
 
 def markdown() -> str:
     out = [_HEADER.format(failed=FAILED_VARIABLE)]
-    for mid, builtin in BUILTINS.items():
+    for mid, registration in units().items():
         variables = declaration(mid)
-        out.append(f"\n## {mid}.fmu\n\n{builtin.description}.\n")
+        out.append(f"\n## {mid}.fmu\n\n{registration.description}.\n")
         for causality in ("input", "output", "parameter"):
             group = [(vr, v) for vr, v in enumerate(variables) if v.causality == causality]
             out.append(f"\n### {causality.capitalize()}s ({len(group)})\n")

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from ..contract import ParameterError, Variable
+from ..contract import ParameterError, Registration, Variable
 from .params import PARAMETER_INFO, PlantParams
 
-#: generalized coordinates, in the order of the state vector (DESIGN.md)
+#: generalized coordinates, in the order of the state vector (docs/conventions.md)
 COORDINATES = ("q_b", "q_0", "q_1", "q_2", "delta_11", "delta_12", "delta_21", "delta_22",
                "q_m1", "q_m2")
 VELOCITIES = tuple("d" + name for name in COORDINATES)
@@ -137,3 +137,9 @@ def _declare() -> tuple[Variable, ...]:
 
 
 PLANT_VARIABLES = _declare()
+
+#: the plant's registration as a unit (pyproject.toml's entry point flexrobot.units)
+REGISTRATION = Registration(
+    "FlexibleSpaceRobot", "Fully flexible free-floating space robot (Fu & Chen 2020), 10 DOF",
+    variables=f"{__name__}:PLANT_VARIABLES", check=f"{__name__}:plant_unit_params",
+    unit="flexrobot.plant.plantunit:PlantUnit")

@@ -1,6 +1,6 @@
 """Equations of motion of the fully flexible space robot (paper, eqs. 1-12), in closed form.
 
-Coordinates (DESIGN.md), SI units::
+Coordinates (docs/conventions.md), SI units::
 
     x = [q_b, q_0, q_1, q_2, delta_11, delta_12, delta_21, delta_22, q_m1, q_m2,  (10 positions)
          dq_b, dq_0, ...,                                                dq_m2]   (10 velocities)

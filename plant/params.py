@@ -41,7 +41,7 @@ class PlantParams:
 
     ``printed_modal_stiffness`` selects the modal stiffness printed in section 1.1,
     ``k_delta_ij = EI_i * l_i / 2``, instead of the one that follows from the strain energy of
-    eq. 7, ``k_delta_ij = EI_i (j pi / l_i)^4 l_i / 2`` (errata.md); it exists only to compare
+    eq. 7, ``k_delta_ij = EI_i (j pi / l_i)^4 l_i / 2`` (docs/paper-corrections.md); it exists only to compare
     with the paper.
 
     Raises :class:`~flexrobot.contract.ParameterError` (a ValueError) naming the first field

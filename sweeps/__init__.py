@@ -1,6 +1,6 @@
 """Sweeps and Monte Carlo studies on Dask: many runs of one scenario.
 
-A sweep file (TOML, DESIGN.md "Sweep files") names a scenario, the overrides every run shares
+A sweep file (TOML, docs/studies.md) names a scenario, the overrides every run shares
 ([set]), what varies ([parameters]: lists, or normal / uniform / loguniform distributions; a key
 without a dot is a sweep variable that [derived] expressions turn into scenario keys), the design
 ([design]: grid, random, latin-hypercube, sobol, with samples and seed), how a run is classified

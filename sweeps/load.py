@@ -1,6 +1,6 @@
 """Reading a sweep file: the schema, then every section's meaning, then the scenario itself,
 loaded with the [set] overrides and probe values of every parameter through
-:func:`flexrobot.cosim.scenario.load_scenario`, so that an unknown key or a refused value is
+:func:`flexrobot.robot.load_scenario`, so that an unknown key or a refused value is
 reported with the scenario's own message before anything runs. One ScenarioError lists every
 problem, each naming the file, the key and the reason."""
 
@@ -12,9 +12,10 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..contract import ScenarioError
-from ..cosim.scenario import load_scenario, read_toml, scenario_path, shipped_scenarios
+from ..cosim.scenario import read_toml, scenario_path, shipped_scenarios
 from ..cosim.scenario.schema import schema_problems
 from ..cosim.scenario.validate import close
+from ..robot.scenario import load_scenario
 from . import designs
 from .checks import WHERE, parse_where
 from .schema import SWEEP_SCHEMA

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..contract import ScenarioError
+from ..cosim.components import ENGINES
 from ..cosim.results import prepare_output_dir, write_json
 from . import checks as sweep_checks
 from . import designs
@@ -30,7 +31,6 @@ from .load import load_sweep
 from .table import RunsFile, columns, finished_runs, metric_columns, row
 
 RESULTS_ROOT = Path("results/sweeps")
-ENGINES = ("fmpy", "direct")
 
 
 @dataclass(frozen=True)

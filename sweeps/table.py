@@ -1,6 +1,6 @@
 """runs.csv: its columns, a run's row, and the file that gains each row as its run finishes.
 
-Columns (DESIGN.md): ``run``, each parameter key as written, then the [derived] keys,
+Columns (docs/studies.md): ``run``, each parameter key as written, then the [derived] keys,
 ``completed``, ``passed``, ``stop_reason``, ``t_end``, ``wall_time_s``, every metric of
 summary.json (a scalar by name, a per-axis list as ``<name>_<i>``, a dict such as
 ``peak_deformation`` as ``<name>_<key>``), and last ``outcome`` (the run's class). The metric
@@ -37,7 +37,7 @@ def flatten(metrics: dict) -> dict:
 def metric_columns(scenario) -> list[str]:
     """The metric columns of every run of ``scenario``: its metrics on stand-in signals of two
     samples (which signals exist, not their values, decides the metrics)."""
-    from ..cosim.results import metric_signals, metrics, signals, torque_bound
+    from ..robot.metrics import metric_signals, metrics, signals, torque_bound
 
     refs = metric_signals(scenario)
     sig = signals({ref: np.zeros(2) for ref in refs.values()}, refs)

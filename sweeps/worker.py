@@ -27,7 +27,7 @@ def run_one(scenario: str, overrides: dict, engine: str, fmu_dir: str | None) ->
     """One run: run_scenario(scenario, overrides) on ``engine``, no files, no plots. Returns
     completed, passed, stop_reason, t_end, wall_time_s and metrics; a run that raises returns
     completed = False with the exception as the reason and metrics None."""
-    from ..cosim.run import run_scenario
+    from ..robot.run import run_scenario
 
     start = time.perf_counter()
     try:

@@ -22,7 +22,7 @@ H = 1e-3
 
 def _closed_loop(fmu_dir, n_steps, algorithm="gauss-seidel", fast=None):
     from flexrobot.cosim.master import Master, connect_by_name
-    from flexrobot.cosim.paper import PAPER_COMPONENTS, PAPER_WIRING
+    from flexrobot.robot.paper import PAPER_COMPONENTS, PAPER_WIRING
     from flexrobot.cosim import FMUComponent
 
     comps = {n: FMUComponent(n, Path(fmu_dir) / f"{mid}.fmu") for n, mid in PAPER_COMPONENTS.items()}

@@ -17,7 +17,7 @@ import pytest
 
 from flexrobot.controllers.slow import gamma_eq42
 from flexrobot.controllers.units import FastUnit, SlowUnit
-from flexrobot.cosim.paper import closed_loop
+from flexrobot.robot.paper import closed_loop
 from flexrobot.plant.integrate import Integrator
 
 FAST_IDENTITY = {"Qf_base": 1.0, "Qf_dbase": 1.0, "Qf_joint": 1.0, "Qf_djoint": 1.0, "Rf": 1.0}
@@ -279,7 +279,7 @@ def test_rk4_search_runs_agree_with_dopri5():
 from pathlib import Path  # noqa: E402
 
 from flexrobot.controllers.loopmap import loop_growth as sampled_growth  # noqa: E402
-from flexrobot.cosim import run_scenario  # noqa: E402
+from flexrobot.robot import run_scenario  # noqa: E402
 from flexrobot.cosim.scenario import read_toml  # noqa: E402
 
 SCENARIOS = Path(__file__).parents[1] / "scenarios"

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from flexrobot.contract import FlexrobotWarning, ScenarioError
-from flexrobot.cosim import run_scenario
+from flexrobot.robot import run_scenario
 from flexrobot.cosim.scenario import load_scenario
 
 H = 0.01

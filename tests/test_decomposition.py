@@ -52,7 +52,7 @@ def test_slow_model_is_the_limit_of_stiff_base_and_joints():
 
 def test_fast_model_joint_frequencies_match_the_compensated_plant():
     """The fast joints of eq. 29 oscillate at sqrt((1 + k_c) k_m / J_m), close to the full
-    linear model's compensated joint modes (209.5 and 229.4 rad/s, errata.md)."""
+    linear model's compensated joint modes (209.5 and 229.4 rad/s, docs/paper-corrections.md)."""
     P = plant.DEFAULT_PARAMS
     A, B = plant.fast_model(plant.INITIAL_STATE, K_c=K_C)
     w_fast = np.sort(np.abs(np.linalg.eigvals(A[2:, 2:]).imag))[::2] / np.sqrt(P.mu)

@@ -4,8 +4,9 @@ import numpy as np
 
 import flexrobot.plant as plant
 from flexrobot.controllers import FastController, FastParams, SlowController
-from flexrobot.cosim.paper import closed_loop, paper_system
-from flexrobot.cosim.master import coupling_report
+from flexrobot.cosim.master import Master, algorithms, coupling_report
+from flexrobot.cosim.master.algorithms import Algorithm
+from flexrobot.robot.paper import closed_loop, paper_system
 
 FAST = {"Rf": 1000.0}
 H = 1e-3
@@ -68,3 +69,40 @@ def test_diverging_run_stops_with_reason_and_keeps_results():
     assert "t = " in r.stop_reason
     assert 10 < len(r.times) < 3001
     assert np.all(np.isfinite(r.array()))
+
+
+class Reversed(Algorithm):
+    """A new algorithm, as a newcomer adds one: Gauss-Seidel with the plant stepped first (every
+    controller then reads the plant's output at t_k+1: delay -1, a lead)."""
+
+    name = "plant-first"
+
+    def plan(self, components, connections, order=None):
+        plan = super().plan(components, connections, order)
+        return type(plan)(plan.order[::-1], [])
+
+    def delay(self, connection, components, position, plan):
+        before = position[connection.src] < position[connection.dst]
+        return (-1 if before else 0) if not components[connection.src].is_sampler else (0 if before else 1)
+
+    def step(self, t, h):
+        take = self.master.bus.take
+        for gather, inbuf, push, step, pull, _ in self.ports:
+            if gather is not None:
+                take(gather, out=inbuf, mode="clip")
+                push()
+            step(t, h)
+            pull()
+        self.master.check(t + h)
+
+
+def test_a_new_algorithm_is_a_class_and_one_line_in_the_table(monkeypatch):
+    monkeypatch.setitem(algorithms.ALGORITHMS, Reversed.name, Reversed)
+    comps, conns = paper_system()
+    report = coupling_report(comps, conns, "plant-first")
+    assert report["algorithm"] == "plant-first" and report["order"] == ["plant", "fast", "slow"]
+    delays = {row["connection"]: row["delay_steps"] for row in report["connections"]}
+    assert delays["plant.q_0 -> slow.q_0"] == -1 and delays["slow.tau_0 -> plant.tau_0"] == 1
+    r = Master(comps, conns, algorithm="plant-first", record=["plant.q_0"]).run(0.0, 0.01, H, {})
+    assert r.completed and r.steps == 10
+    assert not np.array_equal(r.column("plant.q_0"), closed_loop(0.01, H, record=["plant.q_0"]).column("plant.q_0"))

@@ -10,12 +10,12 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from flexrobot.cosim.paper import closed_loop
+from flexrobot.robot.paper import closed_loop
 from conftest import WORKER, require_libtbb
-from flexrobot.contract import BUILTINS, declaration
+from flexrobot.contract import declaration, units
 from flexrobot.fmus.adapter import FAILED_VARIABLE
 
-MIDS = list(BUILTINS)
+MIDS = list(units())
 
 
 @pytest.mark.parametrize("mid", MIDS)

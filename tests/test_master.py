@@ -1,4 +1,4 @@
-"""The co-simulation master (cosim/engine.py) on toy pythonfmu FMUs with known exact answers.
+"""The co-simulation master (cosim/master/) on toy pythonfmu FMUs with known exact answers.
 
 The toy FMUs (tests/toy_fmus/) are built once per session, in a fresh process, and run in this
 process through FMUComponent:

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from flexrobot.contract import FlexrobotWarning
-from flexrobot.cosim import ScenarioError, load_scenario, run_scenario
+from flexrobot.cosim import ScenarioError, load_scenario
+from flexrobot.robot import run_scenario
 
 HERE = Path(__file__).parent
 H, STEPS = 1e-3, 400

@@ -25,7 +25,7 @@ from fmpy import read_model_description
 from flexrobot.cosim import native
 from conftest import require_libtbb
 from flexrobot import cli
-from flexrobot.contract import BUILTINS as FMU_UNITS, unit_class
+from flexrobot.contract import unit_class, units
 
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
@@ -114,10 +114,10 @@ def test_five_lifecycles_of_each_fmu_in_one_process(host, fmus):
 
 def test_wrong_resource_location_gives_null_and_a_reason(host, fmus):
     bad = "file:///nonexistent/resources"
-    proc, results = run(host, [line(fmus, mid, 10, {}, [], uri=bad) for mid in FMU_UNITS]
+    proc, results = run(host, [line(fmus, mid, 10, {}, [], uri=bad) for mid in units()]
                         + [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])])
-    assert [r[:2] for r in results] == [[mid, "null"] for mid in FMU_UNITS] + [["SlowRLC", "ok"]]
-    for mid in FMU_UNITS:
+    assert [r[:2] for r in results] == [[mid, "null"] for mid in units()] + [["SlowRLC", "ok"]]
+    for mid in units():
         assert (f"log {mid} 3 fmuResourceLocation {bad} is not this FMU's resources folder "
                 "(no slavemodule.txt naming the slave module)") in proc.stdout
 
@@ -204,7 +204,7 @@ def _ecos():
 
 
 def test_ecos_native_host_runs_the_ssp(fmu_dir, tmp_path):
-    from flexrobot.cosim.run import run_scenario
+    from flexrobot.robot.run import run_scenario
 
     ecos = tmp_path / "ecos"
     shutil.copy(_ecos(), ecos)  # pip installs it without the executable bit
@@ -240,7 +240,7 @@ def test_without_a_c_compiler_the_build_makes_plain_fmus_and_says_so_once(tmp_pa
     import pythonfmu
 
     shipped = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so").read_bytes()
-    for mid in FMU_UNITS:
+    for mid in units():
         with zipfile.ZipFile(tmp_path / f"{mid}.fmu") as z:
             assert z.read(f"binaries/linux64/{mid}.so") == shipped
             assert not [n for n in z.namelist() if "pythonfmu.so" in n or "flexrobot-native" in n]

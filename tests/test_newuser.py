@@ -9,8 +9,10 @@ import time
 
 import pytest
 
-from flexrobot.cosim import ScenarioError, run_scenario, shipped_scenarios
+from flexrobot.contract import units
+from flexrobot.cosim import ScenarioError, shipped_scenarios
 from flexrobot.cosim.scenario import read_toml
+from flexrobot.robot import run_scenario
 
 CLI = [sys.executable, "-m", "flexrobot.cli"]
 SHORT = ["--engine", "direct", "--quiet", "--set", "experiment.stop_time=0.05"]
@@ -122,4 +124,4 @@ def test_first_run_says_that_it_builds_the_fmus(tmp_path):
                      "--fmu-dir", str(tmp_path / "fmus"))
     assert proc.returncode == 0, proc.stderr
     assert f"building the FMUs in {tmp_path / 'fmus'}" in proc.stderr
-    assert "built 3 FMUs in " in proc.stderr
+    assert f"built {len(units())} FMUs in " in proc.stderr

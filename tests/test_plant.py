@@ -1,5 +1,5 @@
 """The plant against physics: structure of D and h, independent kinetic energy, conservation laws,
-the linear modes of errata.md, and the integrators' accuracy."""
+the linear modes of docs/paper-corrections.md, and the integrators' accuracy."""
 
 import numpy as np
 import pytest
@@ -214,7 +214,7 @@ def test_invalid_parameter_is_named(field, value):
         PlantParams(**{field: value})
 
 
-# ---- linear modes (errata.md) -------------------------------------------------------------------
+# ---- linear modes (docs/paper-corrections.md) -------------------------------------------------------------------
 
 def _assert_printed(values, printed, decimals):
     np.testing.assert_array_equal(np.round(values, decimals), np.array(printed))
@@ -303,7 +303,7 @@ def test_integrator_error_against_tight_reference(reference_5s, settings, bound)
 
 
 def test_one_rk4_step_per_10ms_damps_the_stiff_modes():
-    """Why the plant never takes one RK4 step per 10 ms (errata.md): energy leaks numerically."""
+    """Why the plant never takes one RK4 step per 10 ms (docs/paper-corrections.md): energy leaks numerically."""
     Xc = plant.simulate(PERTURBED, np.zeros(3), 5.0, 1e-2, plant.Integrator(method="rk4", max_substep=1e-2))
     E0, E = plant.total_energy(Xc[0]), plant.total_energy(Xc[-1])
     assert E < 0.9 * E0

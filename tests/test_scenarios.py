@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexrobot.cosim import run_scenario
-from flexrobot.cosim.scenario import ScenarioError, load_scenario, read_toml
+from flexrobot.robot import run_scenario
+from flexrobot.cosim.scenario import ScenarioError, read_toml
+from flexrobot.robot import load_scenario
 
 SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.toml"))
 PAPER = next(p for p in SCENARIOS if p.stem == "paper-ilrci")

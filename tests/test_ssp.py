@@ -1,4 +1,4 @@
-"""SSP 1.0 export and import (cosim/ssp.py): schema validity, round trips, warnings, the CLI, and
+"""SSP 1.0 export and import (cosim/scenario/ssp.py): schema validity, round trips, warnings, the CLI, and
 the exported paper scenario in libcosim and ecos against our master.
 
 How the other tools run it (read from their sources, confirmed here): both are Jacobi (every
@@ -26,10 +26,10 @@ from lxml import etree
 
 from conftest import have_libtbb, require_libtbb
 from flexrobot import cli
-from flexrobot.cosim import Master
-from flexrobot.cosim import make_components, run_scenario
-from flexrobot.cosim.scenario import ScenarioError, load_scenario
-from flexrobot.cosim.scenario.ssp import NS, SSD_NAME, SSPWarning, export_ssp, import_ssp, validate_ssd
+from flexrobot.cosim import Master, make_components
+from flexrobot.cosim.scenario import ScenarioError
+from flexrobot.cosim.scenario.ssp import NS, SSD_NAME, SSPWarning, import_ssp, validate_ssd
+from flexrobot.robot import export_ssp, load_scenario, run_scenario
 
 ROOT = Path(__file__).parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))

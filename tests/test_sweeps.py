@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from flexrobot.cli import main
-from flexrobot.cosim.run import run_scenario
+from flexrobot.robot.run import run_scenario
 from flexrobot.sweeps import load_sweep, plan, points, run_sweep
 from flexrobot.sweeps.table import flatten
 

@@ -19,9 +19,9 @@ from flexrobot.plant import (base_position, end_effector_position, joint_positio
                              link_deflection, rest_state)
 from flexrobot.plant.declaration import COORDINATES, INITIAL_STATE
 from flexrobot.plant.params import DEFAULT_PARAMS, PlantParams
+from flexrobot.robot.animation import animate_results, run_animation, run_parameters
 from flexrobot.visuals import animate, draw, report
-from flexrobot.visuals.animate import (animate_results, default_scales, frame_times, robot_shape,
-                                       run_parameters)
+from flexrobot.visuals.animate import default_scales, frame_times, robot_shape
 
 STATES = [
     INITIAL_STATE[:10],
@@ -234,8 +234,8 @@ def test_plant_record_of_a_builtin_plant_and_of_an_fmu_file():
     from types import SimpleNamespace
 
     from flexrobot.contract import VarInfo
-    from flexrobot.cosim.results import plant_record
-    from flexrobot.cosim.scenario import load_scenario
+    from flexrobot.robot.record import plant_record
+    from flexrobot.robot import load_scenario
     from flexrobot.cosim.scenario.spec import ComponentSpec
 
     record = plant_record(load_scenario("paper-ilrci", {"plant.k_b": 700.0}))
@@ -270,7 +270,7 @@ def test_the_animation_uses_the_runs_lengths(tmp_path):
 # ---- the run hook --------------------------------------------------------------------------------
 
 def test_a_run_writes_its_animation_and_report(tmp_path):
-    from flexrobot.cosim import run_scenario
+    from flexrobot.robot import run_scenario
 
     few = {"experiment.stop_time": 0.2, "output.variables": ["slow.tau_0"], "output.animation": True,
            "plant.l_2": 1.3}
@@ -295,7 +295,7 @@ def test_a_run_writes_its_animation_and_report(tmp_path):
 
 def test_a_run_whose_plant_cannot_be_drawn_says_why(tmp_path):
     t, cols = _results(tmp_path / "run", t_end=0.1, drop=("q_b",))
-    entry = animate.run_animation(tmp_path / "run" / "animation.gif", t, cols, {"plant": None})
+    entry = run_animation(tmp_path / "run" / "animation.gif", t, cols, {"plant": None})
     assert entry == {"error": f"{tmp_path / 'run'}: the animation needs the plant's coordinates; "
                               "the results lack plant.q_b"}
     assert not (tmp_path / "run" / "animation.gif").exists()

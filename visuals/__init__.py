@@ -1,5 +1,5 @@
 """What users look at: the result figures in the style of the paper (:mod:`.plots`:
-``plot_results``), the robot moving (:mod:`.animate`: ``animate_results``, ``write_animation``,
+``plot_results``), the robot moving (:mod:`.animate`: ``write_animation``,
 ``robot_shape``; drawn by :mod:`.draw`) and the self-contained report pages of a run and of a
 sweep (:mod:`.report`: ``write_report``, ``write_sweep_report``).
 

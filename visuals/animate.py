@@ -23,10 +23,8 @@ e_i' = e_i turned by +90 degrees), so no kinematics is derived twice.
 
 Frames are at t_0 + k speed / fps (k = 0, 1, ... up to the last recorded time): ``speed``
 simulated seconds per second of animation. Each frame's state is linearly interpolated between
-the two recorded samples around its time. The plant's parameters are those the run used:
-``summary.json["plant"]`` (written by every run), else the scenario read again from
-``summary["source"]`` with ``summary["overrides"]``, else the paper's defaults when the scenario
-has no built-in FlexibleSpaceRobot (:func:`run_parameters`).
+the two recorded samples around its time. The plant's parameters are given: those the run used
+(:func:`flexrobot.robot.animation.run_parameters` finds them for a results folder).
 
 GIF through pillow (no external program); MP4 through the optional package ``imageio-ffmpeg``.
 Drawing is headless: one matplotlib Figure on an Agg canvas whose artists are updated per frame.
@@ -45,8 +43,8 @@ from ..contract import ResultsError, UsageError
 from ..plant.declaration import COORDINATES
 from ..plant.params import DEFAULT_PARAMS, PlantParams
 
-__all__ = ["Animation", "RobotShape", "animate_results", "default_scales", "frame_times",
-           "read_results", "robot_shape", "run_animation", "run_parameters", "write_animation"]
+__all__ = ["Animation", "RobotShape", "check_options", "default_scales", "frame_times", "read_results",
+           "robot_shape", "write_animation"]
 
 #: points along each link where its deflected shape is evaluated
 SPAN_POINTS = 41
@@ -196,25 +194,6 @@ def read_results(results_dir) -> tuple[np.ndarray, dict, dict]:
     return data[:, 0], {name: data[:, k] for k, name in enumerate(header) if k}, summary
 
 
-def run_parameters(summary: dict) -> tuple[PlantParams, str]:
-    """The plant parameters a run used and where they were found: summary.json["plant"], else
-    the scenario read again (summary["source"] with summary["overrides"]), else the paper's
-    defaults where that scenario has no built-in FlexibleSpaceRobot. A scenario that cannot be
-    read again raises its ScenarioError."""
-    if "plant" in summary:  # written by every run since it was added: None = no built-in plant
-        record = summary["plant"]
-        if record is None:
-            return DEFAULT_PARAMS, "the paper's defaults (the run has no built-in plant)"
-        return PlantParams(**record["parameters"]), "summary.json"
-    from ..cosim.results import plant_record
-    from ..cosim.scenario import load_scenario
-
-    record = plant_record(load_scenario(summary.get("source"), summary.get("overrides") or {}))
-    if record is None:
-        return DEFAULT_PARAMS, "the paper's defaults (the scenario has no built-in plant)"
-    return PlantParams(**record["parameters"]), f"the scenario {summary.get('source')}"
-
-
 def _instance_with(columns: dict, names, preferred: str | None) -> tuple[str | None, list[str]]:
     """The instance whose columns hold the most of ``names`` (``preferred`` first on a tie) and
     the names it lacks."""
@@ -246,7 +225,7 @@ def _targets(columns: dict, times, at) -> np.ndarray | None:
     return np.column_stack([np.interp(at, times, columns[f"{inst}.{n}"]) for n in _TARGETS])
 
 
-def _check_options(path: Path, fps, speed, scale, joint_scale) -> None:
+def check_options(path: Path, fps, speed, scale, joint_scale) -> None:
     if path.suffix.lower() not in FORMATS:
         raise UsageError(f"--out {path}: the animation is written as .gif or .mp4")
     for name, value in (("--fps", fps), ("--speed", speed), ("--scale", scale),
@@ -270,7 +249,7 @@ def write_animation(path, times, columns: dict, params: PlantParams = DEFAULT_PA
     the record; ``source``: names the results in messages. UsageError for a bad option,
     ResultsError where coordinates are missing."""
     path = Path(path)
-    _check_options(path, fps, speed, scale, joint_scale)
+    check_options(path, fps, speed, scale, joint_scale)
     times = np.asarray(times, dtype=float)
     at = frame_times(float(times[0]), float(times[-1]), fps, speed)
     states = _states(columns, times, at, instance, source)
@@ -329,34 +308,3 @@ def _write_mp4(path: Path, images, fps: float, size) -> None:
             writer.send(np.ascontiguousarray(rgb))
     finally:
         writer.close()
-
-
-def animate_results(results_dir, out=None, *, scale: float | None = None,
-                    joint_scale: float | None = None, fps: float = 20.0,
-                    speed: float = 1.0) -> Animation:
-    """The animation of a results folder (results.csv and summary.json), written to ``out``
-    (default RESULTS_DIR/animation.gif); see :func:`write_animation` for the options."""
-    folder = Path(results_dir)
-    out = Path(out) if out is not None else folder / "animation.gif"
-    _check_options(out, fps, speed, scale, joint_scale)
-    times, columns, summary = read_results(folder)
-    params, origin = run_parameters(summary)
-    plant = summary.get("plant") or {}
-    return write_animation(out, times, columns, params, title=str(summary.get("scenario", "")),
-                           instance=plant.get("instance"), scale=scale, joint_scale=joint_scale,
-                           fps=fps, speed=speed, parameters=origin, source=str(folder))
-
-
-def run_animation(path, times, columns: dict, summary: dict) -> dict:
-    """The animation a run writes with its results (``output.animation``), with the defaults:
-    its summary.json entry (:meth:`Animation.record`), or ``{"error": reason}`` where the
-    recorded variables cannot be drawn (the run's other files are written all the same)."""
-    params, origin = run_parameters(summary)
-    plant = summary.get("plant") or {}
-    try:
-        anim = write_animation(path, times, columns, params, title=str(summary.get("scenario", "")),
-                               instance=plant.get("instance"), parameters=origin,
-                               source=str(Path(path).parent))
-    except ResultsError as exc:
-        return {"error": str(exc)}
-    return anim.record()

@@ -7,9 +7,11 @@ imports neither fmpy nor the compiled physics; each kind is loaded on first use.
 
 from __future__ import annotations
 
+import threading
+import time
 from pathlib import Path
 
-from ...contract import ScenarioError
+from ...contract import ScenarioError, unit_class
 
 ENGINES = ("fmpy", "direct")
 
@@ -50,3 +52,34 @@ def make_components(scenario, engine: str = "fmpy", fmu_dir: Path | str | None =
         built = ensure_fmus(fmu_dir or DEFAULT_OUT, notify)
     return {name: FMUComponent(name, built[spec.fmu] if spec.builtin else spec.fmu)
             for name, spec in scenario.components.items()}
+
+
+def warm_up(scenario, notify=None, after: float = 1.0) -> None:
+    """Compile the kernels of the built-in units the scenario uses (numba, cached on disk: long
+    only on a first run), or load them in this process, by two steps of each with its defaults
+    (a unit's first step takes another path than the steps after it) and a read of its lazy
+    outputs, so that the run's own steps pay neither; the FMUs of a Python host share them.
+    ``notify`` hears of it when it takes longer than ``after`` seconds."""
+    mids = sorted({s.fmu for s in scenario.components.values() if s.builtin})
+    if not mids:
+        return
+    start, told = time.perf_counter(), []
+
+    def tell():
+        told.append(True)
+        notify("compiling the physics kernels (first run only) ...")
+
+    timer = threading.Timer(after, tell) if notify else None
+    if timer:
+        timer.start()
+    for mid in mids:
+        unit = unit_class(mid)()
+        unit.initialize(0.0)
+        for k in range(2):
+            unit.do_step(k * scenario.step_size, scenario.step_size)
+        unit.refresh_outputs()
+    if timer:
+        timer.cancel()
+        timer.join()
+        if told:
+            notify(f"compiled in {time.perf_counter() - start:.1f} s")

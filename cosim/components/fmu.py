@@ -4,7 +4,7 @@ The connected Real values cross in one raw ``fmi2SetReal`` / ``fmi2GetReal`` per
 step, on preallocated arrays: the inputs from an array the master fills, the outputs straight into
 the master's bus. Other types go through fmpy's typed calls. The FMU's log messages are kept, so
 that a Discard or an error reaches the user with the FMU's own reason. After an fmi2Fatal (or an
-error) no further call is made into that instance (FMI-NOTES.md).
+error) no further call is made into that instance (docs/fmu-robustness.md).
 """
 
 from __future__ import annotations

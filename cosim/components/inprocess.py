@@ -54,8 +54,7 @@ class UnitComponent:
         self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
         self._refresh = unit.needs_refresh(self._outputs)
         if tuple(outputs) == unit.OUTPUTS and (unit.LAZY_FROM is None or self._lazy_unconnected):
-            out[:] = unit.y
-            unit.y = out
+            unit.keep_outputs_in(out)
             self._outputs = None
         if tuple(inputs) == unit.INPUTS:
             self._inputs = None  # the master writes straight into the unit's inputs
@@ -103,7 +102,7 @@ class UnitComponent:
         key = tuple(names)
         plan = self._reads.get(key)
         if plan is None:  # outputs only: read from the array at once (the recorder's case)
-            slots = [unit._SLOT.get(n) for n in names]
+            slots = [unit.SLOTS.get(n) for n in names]
             if all(s is not None and s[0] == "y" for s in slots):
                 index = np.array([s[1] for s in slots], dtype=np.intp)
                 plan = (index, unit.needs_refresh(index))

@@ -1,11 +1,15 @@
-"""The master algorithm: phases and value exchange (:mod:`.algorithm`), the order and delays of
-the connections (:mod:`.coupling`) and the observers of a run (:mod:`.observers`)."""
+"""The master: phases, wiring and value exchange (:mod:`.execution`), the algorithms behind one
+interface (:mod:`.algorithms`: Gauss-Seidel, Jacobi, iterated), the order of the components and
+what closes a loop (:mod:`.coupling`), the delay each connection sees (:mod:`.delays`), and the
+observers of a run (:mod:`.observers`)."""
 
-from .algorithm import INITIALIZATIONS, Component, Master, RunResult
-from .coupling import (ALGORITHMS, Connection, StepPlan, connect_by_name, coupling_report,
-                       host_delays, initialization_order, plan_order, step_order)
+from .algorithms import ALGORITHMS, Algorithm, GaussSeidel, Iterated, Jacobi, make_algorithm
+from .coupling import Connection, StepPlan, connect_by_name, initialization_order, plan_order, step_order
+from .delays import coupling_report, host_delays
+from .execution import INITIALIZATIONS, Component, Master, RunResult
 from .observers import Events, Observer, Progress, Recorder, Recording
 
-__all__ = ["ALGORITHMS", "Component", "Connection", "Events", "INITIALIZATIONS", "Master",
-           "Observer", "Progress", "Recorder", "Recording", "RunResult", "StepPlan",
-           "connect_by_name", "coupling_report", "host_delays", "initialization_order", "plan_order", "step_order"]
+__all__ = ["ALGORITHMS", "Algorithm", "Component", "Connection", "Events", "GaussSeidel",
+           "INITIALIZATIONS", "Iterated", "Jacobi", "Master", "Observer", "Progress", "Recorder",
+           "Recording", "RunResult", "StepPlan", "connect_by_name", "coupling_report", "host_delays",
+           "initialization_order", "make_algorithm", "plan_order", "step_order"]

@@ -1,11 +1,7 @@
-"""What a run leaves: its metrics (:mod:`.metrics`), its checks (:mod:`.checks`), its files
-(:mod:`.files`) and the plant parameters it used (:mod:`.parameters`)."""
+"""What a run leaves: its [[checks]] evaluated (:mod:`.checks`) and its files (:mod:`.files`)."""
 
-from .checks import evaluate_checks, run_passed
+from .checks import STATS, evaluate_checks, run_passed, stat
 from .files import default_results_dir, prepare_output_dir, strict, write_csv, write_json
-from .metrics import metric_signals, metrics, signals, stat, torque_bound
-from .parameters import plant_record
 
-__all__ = ["default_results_dir", "evaluate_checks", "metric_signals", "metrics",
-           "plant_record", "prepare_output_dir", "run_passed", "signals", "stat", "strict", "torque_bound",
-           "write_csv", "write_json"]
+__all__ = ["STATS", "default_results_dir", "evaluate_checks", "prepare_output_dir", "run_passed",
+           "stat", "strict", "write_csv", "write_json"]

@@ -12,9 +12,17 @@ import math
 
 import numpy as np
 
-from .metrics import stat
-
 _EPS = 1e-12
+#: the statistics a check (or a metric) takes of a series
+STATS = {"final": lambda v: v[-1], "max_abs": lambda v: np.max(np.abs(v)),
+         "rms": lambda v: np.sqrt(np.mean(v**2)), "max": np.max, "min": np.min, "mean": np.mean}
+
+
+def stat(values: np.ndarray, name: str) -> float:
+    """One statistic of a series (a name of STATS; nan when empty)."""
+    if values.size == 0:
+        return math.nan
+    return STATS[name](values).item()
 
 
 def _skip(check, reason: str) -> dict:
@@ -51,14 +59,16 @@ def _statistic(check, result, times, series, stop_time: float) -> dict:
 
 def evaluate_checks(scenario, result, columns: dict, signals: dict) -> list[dict]:
     """One row per check: name, status ("pass", "fail" or "skipped"), passed (None if skipped),
-    value (statistics), detail."""
+    value (statistics), detail. ``columns``: the recorded series by "<instance>.<variable>";
+    ``signals``: the series a check may name without an instance (the scenario's derived
+    signals, computed by the layer that declared them)."""
     times = np.asarray(result.times)
     out = []
     for c in scenario.checks:
         if c.diverges_before is not None:
             out.append(_diverges(c, result, scenario.stop_time))
             continue
-        series = signals.get(c.variable) if c.variable.startswith("tracking_error_") else columns.get(c.variable)
+        series = columns.get(c.variable, signals.get(c.variable))
         if series is None:
             out.append({"name": c.name, "status": "fail", "passed": False, "detail": f"{c.variable} was not recorded"})
         else:

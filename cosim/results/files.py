@@ -1,4 +1,4 @@
-"""The files of a run (DESIGN.md): ``results.csv``, ``summary.json`` (strict JSON), and where a
+"""The files of a run (docs/results.md): ``results.csv``, ``summary.json`` (strict JSON), and where a
 run writes them by default."""
 
 from __future__ import annotations

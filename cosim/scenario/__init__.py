@@ -1,6 +1,6 @@
 """Scenario files (TOML): the schema, the validators, the shipped scenarios, and SSP 1.0.
 
-The skeleton is fixed by DESIGN.md (name, description, [experiment], [components.<name>] with
+The skeleton is fixed (docs/scenarios.md: name, description, [experiment], [components.<name>] with
 ``fmu`` and ``parameters``, [[connections]] with ``from`` / ``to``, [output]). Added here:
 
 * connections by pattern: ``from = "plant.*"``, ``to = ["slow.*", "fast.*"]`` connects every
@@ -8,7 +8,8 @@ The skeleton is fixed by DESIGN.md (name, description, [experiment], [components
   as in shell patterns; every output matched must find at least one input);
 * [[events]]: ``time``, ``variable = "<instance>.<variable>"``, ``value``: set an unconnected input
   or a tunable parameter at that time (applied before the step that starts there);
-* [[checks]]: ``variable`` (a recorded variable, or ``tracking_error_<i>`` = qd_i - q_i),
+* [[checks]]: ``variable`` (a recorded variable, or a derived signal that the layer loading the
+  scenario names: the robot's ``tracking_error_<i>`` = qd_i - q_i),
   ``stat`` ("final", "max_abs", "rms", "max", "min", "mean"), optional ``window = [t0, t1]``,
   and ``max`` and/or ``min``; or ``diverges_before = t`` (the run must stop with a failure before
   t). A check whose window the run does not cover is skipped, with the reason;

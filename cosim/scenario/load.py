@@ -102,17 +102,19 @@ def _read(source) -> tuple[dict, str, Path]:
     return raw, str(path), path.resolve().parent
 
 
-def load_scenario(source, overrides: dict | None = None) -> Scenario:
+def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scenario:
     """Read, override and validate a scenario. ``source`` is a path (a TOML file, or an SSP 1.0
     package ``.ssp``), the name of a shipped scenario (``"paper-ilrci"``), or an already-parsed
-    dict (with relative FMU paths taken from the current directory). Raises ScenarioError
+    dict (with relative FMU paths taken from the current directory). ``derived``: the names of
+    signals computed from the recorded ones that [[checks]] may name besides
+    ``"<component>.<variable>"`` (a layer above the master computes them). Raises ScenarioError
     listing every problem, each naming the file, the key and the reason."""
     raw, origin, base = _read(source)
     data, labels, problems = apply_overrides(raw, overrides)
     problems += [_label(p, labels) for p in schema_problems(data)]
     if problems:
         raise ScenarioError(origin, problems)
-    ctx = validate.Context(data, base, labels)
+    ctx = validate.Context(data, base, labels, derived)
     ex = validate.experiment(data["experiment"], ctx)
     specs = validate.components(data["components"], ctx)
     validate.parameters(specs, ctx)
@@ -126,7 +128,6 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
     checks = validate.checks(data.get("checks", []), record, ex["t0"], ctx)
     if ctx.problems:
         raise ScenarioError(origin, ctx.problems)
-    delays = tell_host_delays(specs, ctx.variables, connections, ex["algorithm"], ex["order"])
     return Scenario(
         name=data["name"], description=data.get("description", ""), start_time=ex["t0"],
         stop_time=ex["t1"], step_size=ex["h"], algorithm=ex["algorithm"], components=specs,
@@ -134,29 +135,7 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
         source=origin, initialization=ex["initialization"], order=ex["order"],
         iterations=ex["iterations"], tolerance=ex["tolerance"],
         animation=bool(data.get("output", {}).get("animation", False)), data=data,
-        variables=ctx.variables, host_delays=delays)
-
-
-def tell_host_delays(specs: dict, variables: dict, connections, algorithm: str, order=None) -> dict:
-    """Give every component with an ``input_delay`` parameter that the scenario leaves unset the
-    steps its outputs take to reach the plant under this algorithm (:func:`host_delays`: 0 under
-    Gauss-Seidel, 1 or 2 under Jacobi), so that it can predict across them; name -> the value set."""
-    from types import SimpleNamespace
-
-    from ..master.coupling import host_delays
-
-    told = [n for n, spec in specs.items() if "input_delay" in variables[n]
-            and variables[n]["input_delay"].causality == "parameter" and "input_delay" not in spec.parameters]
-    if not told:
-        return {}
-    kinds = {n: SimpleNamespace(is_sampler=any(v.depends_on_inputs for v in vs.values() if v.causality == "output"))
-             for n, vs in variables.items()}
-    delays = host_delays(kinds, connections, algorithm, order)
-    out = {n: delays[n] for n in told if n in delays}
-    for n, d in out.items():
-        if d:  # 0 is the declared default: the scenario stays as written
-            specs[n].parameters["input_delay"] = d
-    return out
+        variables=ctx.variables, overrides=dict(overrides or {}))
 
 
 def _label(problem: str, labels: dict) -> str:

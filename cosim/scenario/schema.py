@@ -6,9 +6,9 @@ import math
 
 import jsonschema
 
-STATS = ("final", "max_abs", "rms", "max", "min", "mean")
-ALGORITHMS = ("gauss-seidel", "jacobi")
-INITIALIZATIONS = ("sequential", "simultaneous")
+from ..master.algorithms import ALGORITHMS
+from ..master.execution import INITIALIZATIONS
+from ..results.checks import STATS
 _NUMBER = {"type": "number"}
 _NAME = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}
 _REF = {"type": "string", "minLength": 3}

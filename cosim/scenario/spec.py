@@ -41,14 +41,14 @@ class Scenario:
     events: list[tuple]  #: (step index, instance, variable, value)
     checks: list[Check]
     source: str
-    initialization: str = "sequential"  #: see master.algorithm ("simultaneous": as libcosim and ecos)
+    initialization: str = "sequential"  #: see master.execution ("simultaneous": as libcosim and ecos)
     order: list | None = None  #: the Gauss-Seidel order as given, or None for the default rule
     iterations: int = 1  #: macro-step iterations (1: none)
     tolerance: float = 1e-8  #: of the iterations: largest change of a coupled input
     animation: bool = False  #: write animation.gif with the results
     data: dict = field(repr=False, default_factory=dict)  #: the (overridden) TOML content
     variables: dict = field(repr=False, default_factory=dict)  #: instance -> name -> VarInfo
-    host_delays: dict = field(default_factory=dict)  #: instance -> input_delay the master gave it
+    overrides: dict = field(default_factory=dict)  #: the overrides applied, by dotted key
 
     @property
     def n_steps(self) -> int:

@@ -1,7 +1,7 @@
 """SSP 1.0 export and import of scenarios (``flexrobot export SCENARIO --ssp OUT.ssp``).
 
 Export writes a flat SSP 1.0 package, the form libcosim, ecos and fmpy.ssp accept unchanged
-(FMI-NOTES.md)::
+(docs/fmu-robustness.md)::
 
     OUT.ssp (zip)
       SystemStructure.ssd
@@ -26,19 +26,18 @@ initialize.
 
 Import (:func:`import_ssp`) returns scenario data in our TOML schema. The FMUs are extracted to a
 cache folder next to the SSP (``.flexrobot-cache/<stem>-<hash>/``, or the temporary directory when
-that is not writable), keyed by the content of the SSP. A component whose FMU is one of our
-built-in FMUs *built from the flexrobot code installed now* (same model identifier, and the code
-hash its entry script carries equals the hash of the imported code) maps back to the built-in name
-(``fmu = "FlexibleSpaceRobot"``): it is then the same code, so running the built-in is running that
-FMU, and the direct engine and the built-in metrics work. Any other FMU, including one of ours
-built from other code, stays a path to its extracted copy.
+that is not writable), keyed by the content of the SSP. A component whose FMU is the FMU of a
+registered unit *built from the flexrobot code installed now* (same model identifier, and the code
+hash its entry script carries equals the hash of the imported code) maps back to the unit's name
+(``fmu = "<model identifier>"``): it is then the same code, so running the unit in-process is
+running that FMU, and the direct engine works. Any other FMU, including one of ours built from
+other code, stays a path to its extracted copy.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import re
 import shutil
@@ -49,7 +48,7 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
-from ...contract import BUILTINS, ScenarioError, SSPWarning, catalogue
+from ...contract import ScenarioError, SSPWarning, catalogue, units, xml_value
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -67,21 +66,6 @@ _TYPES = ("Real", "Integer", "Boolean", "String")
 
 def _q(prefix: str, name: str) -> str:
     return f"{{{NS[prefix]}}}{name}"
-
-
-def _xml_value(type_: str, value) -> str:
-    if type_ == "Real":
-        v = float(value)
-        if math.isnan(v):
-            return "NaN"
-        if math.isinf(v):
-            return "INF" if v > 0 else "-INF"
-        return repr(v)
-    if type_ == "Integer":
-        return str(int(value))
-    if type_ == "Boolean":
-        return "true" if value else "false"
-    return str(value)
 
 
 def _py_value(type_: str, text: str):
@@ -104,17 +88,22 @@ def _variables(spec):
     return variable_infos(load_description(Path(spec.fmu)))
 
 
+#: the algorithm of the fixed-step masters that run SSPs (libcosim, ecos)
+SSP_ALGORITHM = "jacobi"
+
+
 def ssp_warnings(written, scenario) -> list[str]:
     """What of the scenario (``written``, as exported: ``scenario``) SSP 1.0 cannot carry to other
     tools, or what the export changed for them, one sentence each."""
     out = []
-    if scenario.algorithm == "gauss-seidel":
-        out.append("experiment.algorithm = 'gauss-seidel' is not part of SSP 1.0: libcosim and ecos run "
-                   "the SSP with their fixed-step Jacobi master (every component on the outputs of the "
+    if scenario.algorithm != SSP_ALGORITHM:
+        out.append(f"experiment.algorithm = {scenario.algorithm!r} is not part of SSP 1.0: libcosim and ecos "
+                   "run the SSP with their fixed-step Jacobi master (every component on the outputs of the "
                    "previous step, so controller -> plant values arrive one step later than under "
                    "Gauss-Seidel); their results match flexrobot's algorithm = 'jacobi', not this run")
-    elif written.algorithm == "gauss-seidel":
-        told = ", ".join(f"{n}.input_delay = {d}" for n, d in scenario.host_delays.items() if d)
+    elif written.algorithm != SSP_ALGORITHM:
+        told = ", ".join(f"{n}.{k} = {v}" for n, spec in scenario.components.items()
+                         for k, v in spec.parameters.items() if written.components[n].parameters.get(k) != v)
         out.append("exported for the Jacobi masters of libcosim and ecos (every component on the outputs "
                    "of the previous step), not as the scenario's Gauss-Seidel: algorithm = 'jacobi'"
                    + (f", and the controllers predict across its delay: {told}" if told else "")
@@ -200,19 +189,19 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
                     value = dict(v.items).get(value, value)
                 p = etree.SubElement(params, _q("ssv", "Parameter"), name=pname)
                 type_ = v.type if v.type in _TYPES else "Integer"
-                etree.SubElement(p, _q("ssv", type_), value=_xml_value(type_, value))
+                etree.SubElement(p, _q("ssv", type_), value=xml_value(value, type_))
     if scenario.connections:
         conns = etree.SubElement(system, _q("ssd", "Connections"))
         for c in scenario.connections:
             etree.SubElement(conns, _q("ssd", "Connection"), startElement=c.src, startConnector=c.output,
                              endElement=c.dst, endConnector=c.input)
     ex = etree.SubElement(root, _q("ssd", "DefaultExperiment"),
-                          startTime=_xml_value("Real", scenario.start_time),
-                          stopTime=_xml_value("Real", scenario.stop_time))
+                          startTime=xml_value(scenario.start_time, "Real"),
+                          stopTime=xml_value(scenario.stop_time, "Real"))
     anns = etree.SubElement(ex, _q("ssd", "Annotations"))
     ann = etree.SubElement(anns, _q("ssc", "Annotation"), type=OSP_ANNOTATION_TYPE)
     alg = etree.SubElement(ann, _q("osp", "Algorithm"))
-    etree.SubElement(alg, _q("osp", "FixedStepAlgorithm"), baseStepSize=_xml_value("Real", scenario.step_size))
+    etree.SubElement(alg, _q("osp", "FixedStepAlgorithm"), baseStepSize=xml_value(scenario.step_size, "Real"))
     anns = etree.SubElement(root, _q("ssd", "Annotations"))
     ann = etree.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
     payload = etree.SubElement(ann, _q("fr", "Scenario"), encoding="application/json")
@@ -221,7 +210,7 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
 
 
 def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
-               emit_warnings: bool = True, as_written: bool = False) -> list[str]:
+               emit_warnings: bool = True, as_written: bool = False, load=None) -> list[str]:
     """Write the scenario (a path or dict, with overrides) as an SSP 1.0 package at out_path and
     return the warnings (what other tools will not see); they are also issued as
     :class:`SSPWarning` unless ``emit_warnings`` is false.
@@ -230,14 +219,17 @@ def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
     ecos): it says ``algorithm = "jacobi"``, and every controller with an ``input_delay``
     parameter the scenario leaves unset gets the delay of that master (the slow controller 2 steps,
     the fast one 1), so that it predicts across it. ``as_written`` exports the scenario unchanged.
+    ``load(source, overrides)`` reads the scenario (default :func:`.load.load_scenario`; the
+    robot's loader, which tells the controllers their host's delay, for its scenarios).
     Built-in FMUs come from ``fmu_dir`` (default build/fmus), built first where missing or stale.
     Raises ScenarioError for an invalid scenario.
     """
     from .load import load_scenario
 
-    jacobi = {} if as_written else {"experiment.algorithm": "jacobi"}
-    scenario = load_scenario(source, {**(overrides or {}), **jacobi})
-    written = scenario if as_written else load_scenario(source, overrides)
+    load = load or load_scenario
+    jacobi = {} if as_written else {"experiment.algorithm": SSP_ALGORITHM}
+    scenario = load(source, {**(overrides or {}), **jacobi})
+    written = scenario if as_written else load(source, overrides)
     built = {}
     if any(s.builtin for s in scenario.components.values()):
         from ..build import DEFAULT_OUT, ensure_fmus
@@ -311,7 +303,7 @@ def builtin_of(fmu_path: Path) -> str | None:
             md = etree.fromstring(z.read("modelDescription.xml"))
             cs = md.find("CoSimulation")
             mid = cs.get("modelIdentifier") if cs is not None else None
-            if mid not in BUILTINS:
+            if mid not in units():
                 return None
             script = z.read(f"resources/flexrobot_fmu_{mid}.py").decode("utf-8", "replace")
     except (KeyError, OSError, zipfile.BadZipFile, etree.XMLSyntaxError):
@@ -486,7 +478,7 @@ def _experiment(root, extra: dict) -> dict:
             if fixed is not None and fixed.get("baseStepSize") is not None:
                 experiment["step_size"] = float(fixed.get("baseStepSize"))
     # without our annotation: what the SSP means in libcosim and ecos (docs/other-tools.md)
-    experiment["algorithm"] = extra.get("algorithm", "jacobi")
+    experiment["algorithm"] = extra.get("algorithm", SSP_ALGORITHM)
     if "initialization" in extra or not extra:
         experiment["initialization"] = extra.get("initialization", "simultaneous")
     return experiment

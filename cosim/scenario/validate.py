@@ -14,8 +14,10 @@ import fnmatch
 import math
 from pathlib import Path
 
-from ...contract import BUILTINS, FMUError, ParameterError, catalogue, check_parameters
-from ..master.coupling import Connection
+from ...contract import FMUError, ParameterError, catalogue, check_parameters, units
+from ..master.algorithms import DEFAULT as DEFAULT_ALGORITHM
+from ..master.coupling import Connection, order_problems
+from ..master.execution import INITIALIZATIONS
 from .spec import Check, ComponentSpec
 
 #: the largest run the master accepts: number of steps, and recorded values (rows x columns)
@@ -33,8 +35,9 @@ def close(name, candidates) -> str:
 class Context:
     """What the validators share: the problems so far and what the components declare."""
 
-    def __init__(self, data: dict, base: Path, labels: dict):
+    def __init__(self, data: dict, base: Path, labels: dict, derived=()):
         self.data, self.base, self.labels = data, base, labels
+        self.derived = tuple(derived)  #: the derived signals a check may name (the layer above's)
         self.problems: list[str] = []
         self.variables: dict[str, dict] = {}  #: instance -> name -> VarInfo
         self.can_get_state: dict[str, bool] = {}
@@ -62,8 +65,8 @@ class Context:
 
 def experiment(ex: dict, ctx: Context) -> dict:
     t0, t1, h = float(ex.get("start_time", 0.0)), float(ex["stop_time"]), float(ex["step_size"])
-    out = dict(t0=t0, t1=t1, h=h, algorithm=ex.get("algorithm", "gauss-seidel"),
-               initialization=ex.get("initialization", "sequential"), order=ex.get("order"),
+    out = dict(t0=t0, t1=t1, h=h, algorithm=ex.get("algorithm", DEFAULT_ALGORITHM),
+               initialization=ex.get("initialization", INITIALIZATIONS[0]), order=ex.get("order"),
                iterations=int(ex.get("iterations", 1)), tolerance=float(ex.get("tolerance", 1e-8)))
     if not all(math.isfinite(x) for x in (t0, t1, h)):
         return out  # reported by the schema pass
@@ -82,15 +85,8 @@ def experiment(ex: dict, ctx: Context) -> dict:
 
 def order(names, ctx: Context) -> None:
     comps = ctx.data["components"]
-    unknown = [n for n in names if n not in comps]
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    missing = [n for n in comps if n not in names]
-    for n in unknown:
-        ctx.add("experiment.order", f"unknown component {n!r}{close(n, comps)}")
-    if repeated:
-        ctx.add("experiment.order", f"{', '.join(repeated)} named more than once")
-    if missing:
-        ctx.add("experiment.order", f"misses {', '.join(missing)}: the order names every component once")
+    for problem in order_problems(comps, names, lambda n: close(n, comps)):
+        ctx.add("experiment.order", problem)
 
 
 def iterations(n: int, ctx: Context) -> None:
@@ -108,14 +104,14 @@ def components(specs: dict, ctx: Context) -> dict[str, ComponentSpec]:
     once: dict[Path, str] = {}  #: FMU files that allow one instance per process -> their instance
     for name, spec in specs.items():
         fmu, params = spec["fmu"], dict(spec.get("parameters", {}))
-        if fmu in BUILTINS:
+        if fmu in units():
             out[name] = ComponentSpec(name, fmu, True, params)
             ctx.variables[name], ctx.can_get_state[name] = catalogue(fmu), True
             continue
         where = f"components.{name}.fmu"
         if not fmu.lower().endswith(".fmu"):
-            ctx.add(where, f"{fmu!r} is neither a built-in FMU ({', '.join(BUILTINS)}) nor a path "
-                           f"to a .fmu file{close(fmu, BUILTINS)}")
+            ctx.add(where, f"{fmu!r} is neither a built-in FMU ({', '.join(units())}) nor a path "
+                           f"to a .fmu file{close(fmu, units())}")
             continue
         from ..components.fmu import load_description, variable_infos  # fmpy: FMU files only
 
@@ -339,9 +335,11 @@ def checks(items: list, record: list, t0: float, ctx: Context) -> list[Check]:
             out.append(Check(name, diverges_before=float(c["diverges_before"])))
             continue
         ref = c["variable"]
-        if ref.startswith("tracking_error_"):
-            if ref not in ("tracking_error_0", "tracking_error_1", "tracking_error_2"):
-                ctx.add(f"checks[{i}].variable", f"{ref!r}: tracking errors are tracking_error_0, _1, _2")
+        if "." not in ref:
+            if ref not in ctx.derived:
+                known = f" ({', '.join(ctx.derived)})" if ctx.derived else " (this scenario has none)"
+                ctx.add(f"checks[{i}].variable", f"{ref!r} is neither '<component>.<variable>' nor a derived "
+                                                 f"signal{known}{close(ref, ctx.derived)}")
         else:
             r = ctx.resolve(ref, f"checks[{i}].variable")
             if r is not None and ref not in record:

@@ -1,9 +1,10 @@
-"""The fixed-step master algorithm, common to every engine (libcosim's algorithm contract).
+"""The fixed-step master, common to every engine and algorithm (libcosim's execution).
 
 Phases, in order: ``setup`` (instantiate, start values, enter initialization), ``initialize``
-(see below), ``step`` (t_k = t_0 + k h, k an integer) and ``terminate``. The algorithm only
-sequences these phases and exchanges values between components; recording, events and progress
-are observers (:mod:`.observers`).
+(see below), ``step`` (t_k = t_0 + k h, k an integer) and ``terminate``. The master sequences
+these phases and wires the components to its bus; how a macro step runs, in which order, and the
+delay each connection sees are its algorithm's (:mod:`.algorithms`: Gauss-Seidel, Jacobi,
+iterated). Recording, events and progress are observers (:mod:`.observers`).
 
 Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration) has a
 slot in one float64 array, the *bus*; each component writes its connected outputs into its part
@@ -11,17 +12,8 @@ of the bus (``pull_outputs``) and has its connected inputs gathered from it (``p
 A component with a ``bus_outputs(connected)`` method (an in-process unit, which keeps all its
 outputs in one array) can ask for a part of the bus for all of them; its inputs are gathered in
 the order it declares them: it can then compute straight into the bus and read straight from it.
-String connections are copied one by one. Gauss-Seidel steps the components in the order of
-:mod:`.coupling`, each on the outputs current just before its step; Jacobi gathers every input
-first, then steps every component, then reads every output. After every step the bus is checked
-for non-finite values; the first component in the order with one is the one that failed.
-
-Iterative coupling. With ``iterations`` N > 1 every macro step is repeated, each time from the
-state at t_k (components must get and set their FMU state), on the outputs the previous repetition
-reached at t_k+1, until the coupled outputs change by at most ``tolerance`` relative to
-max(1, |value|) between two repetitions, or N repetitions were made (as MasterSim's iterating
-Gauss-Seidel and Jacobi do). It converges to the implicit coupling: every input held over the step
-at the value its source reaches at the end of it. The repetitions used are counted.
+String connections are copied one by one. After every step the bus is checked for non-finite
+values; the first component in the order with one is the one that failed.
 
 Initialization. ``"sequential"`` (default): components leave initialization mode one by one in
 initialization order, each with its inputs set from the outputs of those already initialized, so
@@ -35,7 +27,7 @@ outputs are valid in initialization mode (ours are) reach the same values at t0 
 from __future__ import annotations
 
 import math
-import time as _time
+import time
 import warnings
 from dataclasses import dataclass
 from typing import Protocol
@@ -43,7 +35,8 @@ from typing import Protocol
 import numpy as np
 
 from ...contract import ComponentError, CosimError, FlexrobotWarning
-from .coupling import ALGORITHMS, Connection, initialization_order, loop_warning, plan_order
+from .algorithms import DEFAULT, Algorithm, make_algorithm
+from .coupling import Connection, initialization_order
 from .observers import Events, Observer, Progress, Recorder, Recording
 
 INITIALIZATIONS = ("sequential", "simultaneous")
@@ -51,7 +44,7 @@ NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
 
 
 class Component(Protocol):
-    """What the algorithm needs of a component (an in-process unit or an FMU)."""
+    """What the master needs of a component (an in-process unit, an FMU, or a kind of your own)."""
 
     name: str
     variables: dict  #: name -> VarInfo
@@ -122,36 +115,29 @@ class _Port:
 class Master:
     """Fixed-step co-simulation of ``components`` (name -> Component) over ``connections``.
 
-    ``order``: the Gauss-Seidel order (default: :func:`.coupling.plan_order`). ``iterations``,
-    ``tolerance``: iterative coupling (the module docstring). ``observers``:
-    :class:`.observers.Observer` instances. Shorthands for the usual observers: ``record`` (names
-    "<component>.<variable>", every ``record_every`` steps; the result's ``recording``),
-    ``events`` ((step index, component, variable, value)) and ``progress`` (a callback).
+    ``algorithm``: a name of :data:`.algorithms.ALGORITHMS` or an :class:`.algorithms.Algorithm`;
+    ``order``: the order the components step in (default: :func:`.coupling.plan_order`);
+    ``iterations``, ``tolerance``: iterative coupling (:class:`.algorithms.Iterated`).
+    ``observers``: :class:`.observers.Observer` instances. Shorthands for the usual observers:
+    ``record`` (names "<component>.<variable>", every ``record_every`` steps; the result's
+    ``recording``), ``events`` ((step index, component, variable, value)) and ``progress`` (a
+    callback).
     """
 
-    def __init__(self, components: dict, connections: list[Connection], *, algorithm="gauss-seidel",
-                 order=None, initialization="sequential", iterations=1, tolerance=1e-8, observers=(),
-                 record=(), record_every=1, events=(), progress=None):
-        if algorithm not in ALGORITHMS:
-            raise CosimError(f"unknown algorithm {algorithm!r} ({' or '.join(ALGORITHMS)})")
+    def __init__(self, components: dict, connections: list[Connection], *,
+                 algorithm: str | Algorithm = DEFAULT, order=None, initialization=INITIALIZATIONS[0],
+                 iterations=1, tolerance=1e-8, observers=(), record=(), record_every=1, events=(),
+                 progress=None):
+        self.algorithm = make_algorithm(algorithm, iterations, tolerance)
         if initialization not in INITIALIZATIONS:
             raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
-        if int(iterations) != iterations or iterations < 1 or not tolerance > 0:
-            raise CosimError(f"iterations = {iterations!r} must be a whole number >= 1 and "
-                             f"tolerance = {tolerance!r} positive")
-        if iterations > 1:
-            unable = [n for n, c in components.items() if not getattr(c, "can_get_state", False)]
-            if unable:
-                raise CosimError(f"iterative coupling repeats steps from a saved state, which "
-                                 f"{', '.join(unable)} cannot get and set (canGetAndSetFMUstate)")
+        self.algorithm.check(components)
         self.components, self.connections = components, list(connections)
-        self.algorithm, self.initialization = algorithm, initialization
-        self.iterations, self.tolerance = int(iterations), float(tolerance)
-        self.plan = plan_order(components, self.connections, order)
+        self.initialization = initialization
+        self.plan = self.algorithm.plan(components, self.connections, order)
         self.order = self.plan.order
-        if algorithm == "gauss-seidel" and self.plan.broken and order is None and self.iterations == 1:
-            # (iterated, the broken connections carry the value the step converges to)
-            warnings.warn(loop_warning(self.plan.broken), FlexrobotWarning, stacklevel=2)
+        for text in self.algorithm.warnings(self.plan, order):
+            warnings.warn(text, FlexrobotWarning, stacklevel=2)
         self.init_order = initialization_order(components, self.connections, self.order)
         self.observers: list[Observer] = list(observers)
         self.recorder = Recorder(record, record_every) if record else None
@@ -205,9 +191,9 @@ class Master:
             strings = [c for c in self._strings if c.dst == n]
             self._ports[n] = _Port(n, comp, gather, inbuf, out, outputs[n], sources, strings)
         self._sequence = [self._ports[n] for n in self.order]
-        # the step loop's view of each component, in order: no lookups per step
-        self._loop = [(p.gather, p.inbuf, p.comp.push_inputs, p.comp.do_step, p.comp.pull_outputs,
-                       p.strings) for p in self._sequence]
+        # the algorithm's view of each component, in order: no lookups per step
+        self.algorithm.bind(self, [(p.gather, p.inbuf, p.comp.push_inputs, p.comp.do_step,
+                                    p.comp.pull_outputs, p.strings) for p in self._sequence])
 
     def _push(self, port: _Port, done=None) -> None:
         """Gather a component's inputs from the bus (only those whose source is in ``done``, if
@@ -220,9 +206,9 @@ class Master:
                     if src in done:
                         port.inbuf[i] = self.bus[slot]
             port.comp.push_inputs()
-        self._copy_strings(port.strings, done)
+        self.copy_strings(port.strings, done)
 
-    def _check(self, t: float, ports=None) -> None:
+    def check(self, t: float, ports=None) -> None:
         """ComponentError for the first component (in order) with a non-finite output."""
         bus = self.bus
         if math.isfinite(bus.dot(self._ones)):  # one test for all (a sum that overflows: a closer look)
@@ -256,58 +242,10 @@ class Master:
                 port.comp.exit_initialization()
                 port.comp.pull_outputs()
                 done.add(port.name)
-        self._check(t0, ports)
+        self.check(t0, ports)
 
-    def step(self, t: float, h: float) -> None:
-        """One macro step from t: every component advanced to t + h, the bus updated."""
-        if self.iterations == 1:
-            self._step_once(t, h)
-            return
-        saved = [(port.comp, port.comp.get_state()) for port in self._sequence]
-        previous = self.bus.copy()
-        try:
-            for used in range(1, self.iterations + 1):
-                if used > 1:
-                    for comp, state in saved:
-                        comp.set_state(state)
-                self._step_once(t, h)
-                change = np.abs(self.bus - previous) / np.maximum(1.0, np.abs(self.bus))
-                if used > 1 and (change.size == 0 or change.max() <= self.tolerance):
-                    break
-                previous[:] = self.bus
-            else:
-                self._stats["not_converged"] += 1
-        finally:
-            for comp, state in saved:
-                comp.free_state(state)
-        self._stats["repetitions"] += used
-        self._stats["largest"] = max(self._stats["largest"], used)
-
-    def _step_once(self, t: float, h: float) -> None:
-        take = self.bus.take  # mode "clip": the indices are valid, and numpy copies no buffer
-        if self.algorithm == "jacobi":
-            for gather, inbuf, push, _, _, strings in self._loop:
-                if gather is not None:
-                    take(gather, out=inbuf, mode="clip")
-                    push()
-                if strings:
-                    self._copy_strings(strings)
-            for _, _, _, step, _, _ in self._loop:
-                step(t, h)
-            for _, _, _, _, pull, _ in self._loop:
-                pull()
-        else:
-            for gather, inbuf, push, step, pull, strings in self._loop:
-                if gather is not None:
-                    take(gather, out=inbuf, mode="clip")
-                    push()
-                if strings:
-                    self._copy_strings(strings)
-                step(t, h)
-                pull()
-        self._check(t + h)
-
-    def _copy_strings(self, connections, done=None) -> None:
+    def copy_strings(self, connections, done=None) -> None:
+        """Copy the values of String connections (only those whose source is in ``done``, if given)."""
         for c in connections:
             if done is None or c.src in done:
                 self.components[c.dst].set([c.input], self.components[c.src].get([c.output]))
@@ -315,8 +253,7 @@ class Master:
     def run(self, t0: float, t_end: float, h: float, start_values: dict) -> RunResult:
         self.n_steps = n_steps = int(round((t_end - t0) / h))
         result = RunResult(t_end=t0, recording=self.recorder.recording if self.recorder else None)
-        self._stats = {"repetitions": 0, "largest": 0, "not_converged": 0}
-        wall = _time.perf_counter()
+        wall = time.perf_counter()
         t, phase = t0, "setup"
         observers = self.observers
         try:
@@ -328,7 +265,7 @@ class Master:
             for obs in observers:
                 obs.initialized(self, t0)
             phase = "step"
-            step = self.step
+            step = self.algorithm.step
             for k in range(n_steps):
                 t = t0 + k * h
                 step(t, h)
@@ -349,12 +286,8 @@ class Master:
                     comp.terminate()
                 except Exception:  # noqa: BLE001 - a failed component must not hide the result
                     pass
-            result.wall_time_s = _time.perf_counter() - wall
-            if self.iterations > 1:
-                st = self._stats
-                result.iterations = {"limit": self.iterations, "tolerance": self.tolerance,
-                                     "mean": st["repetitions"] / max(1, result.steps),
-                                     "largest": st["largest"], "steps_not_converged": st["not_converged"]}
+            result.wall_time_s = time.perf_counter() - wall
+            result.iterations = self.algorithm.statistics(result.steps)
             for obs in observers:
                 obs.finished(self, result)
         return result

@@ -1,11 +1,14 @@
-"""The summary metrics of a closed-loop run (DESIGN.md): tracking errors, torques against the eq.
-49 bound, deformation peaks, from the recorded signals."""
+"""The summary metrics of a closed-loop run of this robot: tracking errors, the slow controller's
+torques against their eq. 49 bound, the motor torques, deformation peaks, from the recorded
+signals, which are found by name in whichever component has them as outputs (our units, or FMUs
+with the same variable names). docs/results.md lists them.
+"""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from ..cosim.results import stat
 
 AXES = ("0", "1", "2")
 #: the variables the metrics read, found by name in whichever component has them as outputs
@@ -28,29 +31,22 @@ def metric_signals(scenario) -> dict:
 
 
 def torque_bound(scenario) -> list | None:
-    """k0 + k1 + k2 + gamma (eq. 49) of the first built-in SlowRLC."""
+    """k0 + k1 + k2 + gamma (eq. 49) of the first SlowRLC unit of the scenario, or None."""
     for spec in scenario.components.values():
         if spec.builtin and spec.fmu == "SlowRLC":
-            from ...controllers import SlowController
-            from ...controllers.units import SlowUnit
+            from ..controllers import input_bound
+            from ..controllers.units import SlowUnit
 
-            ctl = SlowController(SlowUnit(**spec.parameters).slow_params())
-            p = ctl.params
-            return (np.add(np.add(p.K_0, p.K_1), p.K_2) + ctl.gamma).tolist()
+            return input_bound(SlowUnit(**spec.parameters).slow_params()).tolist()
     return None
 
 
-def stat(values: np.ndarray, name: str) -> float:
-    """One statistic of a series: final, max_abs, rms, max, min or mean (nan when empty)."""
-    if values.size == 0:
-        return math.nan
-    return {"final": lambda v: v[-1], "max_abs": lambda v: np.max(np.abs(v)),
-            "rms": lambda v: np.sqrt(np.mean(v**2)), "max": np.max, "min": np.min,
-            "mean": np.mean}[name](values).item()
+#: the signals derived from the recorded ones, which a scenario's [[checks]] may name
+DERIVED = {f"tracking_error_{i}": f"qd_{i} - q_{i}, the tracking error of axis {i} (rad)" for i in AXES}
 
 
 def signals(columns: dict, refs: dict) -> dict:
-    """Recorded arrays by metric name, plus tracking_error_i = qd_i - q_i."""
+    """Recorded arrays by metric name, plus the DERIVED tracking_error_i = qd_i - q_i."""
     out = {n: columns[ref] for n, ref in refs.items() if ref in columns}
     for i in AXES:
         if f"qd_{i}" in out and f"q_{i}" in out:
@@ -59,7 +55,7 @@ def signals(columns: dict, refs: dict) -> dict:
 
 
 def metrics(times: np.ndarray, s: dict, bound) -> dict:
-    """The summary metrics of DESIGN.md from the recorded signals (absent signals are skipped)."""
+    """The summary metrics (docs/results.md) from the signals (absent signals are skipped)."""
     m = {}
     err = [s.get(f"tracking_error_{i}") for i in AXES]
     if all(e is not None for e in err) and len(times):

@@ -4,8 +4,8 @@ studies and tests use it)."""
 
 from __future__ import annotations
 
-from .components.inprocess import UnitComponent
-from .master import Master, RunResult, connect_by_name
+from ..cosim.components.inprocess import UnitComponent
+from ..cosim.master import Master, RunResult, connect_by_name
 
 #: The paper's closed loop: plant -> slow, plant -> fast, slow -> fast, slow -> plant (tau_0),
 #: fast -> plant (tau_m), all by name.
@@ -24,7 +24,7 @@ def paper_system(factory=UnitComponent):
 
 def closed_loop(t_end: float = 20.0, h: float = 1e-3, *, plant: dict | None = None,
                 slow: dict | None = None, fast: dict | None = None, record=None,
-                record_every: int = 1, algorithm: str = "gauss-seidel") -> RunResult:
+                record_every: int = 1, algorithm="gauss-seidel") -> RunResult:
     """Run the paper's closed loop in the direct engine with start values per unit (by variable
     name); records every output of every unit unless ``record`` names some."""
     comps, conns = paper_system()

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from ...plant.declaration import COORDINATES
-from ...plant.params import PlantParams
+from ..plant.declaration import COORDINATES
+from ..plant.params import PlantParams
 
-#: the FMU whose parameters are recorded
+#: the plant's FMU model identifier
 PLANT_FMU = "FlexibleSpaceRobot"
+
 _FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams))
 
 

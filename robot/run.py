@@ -1,35 +1,36 @@
-"""Running a scenario: the library function behind ``flexrobot run``.
+"""Running a scenario of this robot: the library function behind ``flexrobot run``.
 
-:func:`run_scenario` takes a scenario (a file, a shipped scenario's name, or a parsed dict) and
-parameter overrides, runs it on the chosen engine and returns its summary; given an output folder
-it writes ``results.csv``, ``summary.json``, the plots and the report page there. It is the unit
-of work of sweeps and Monte Carlo studies: everything a run depends on is in the scenario and the
-overrides.
+:func:`run_scenario` takes a scenario (a file, a shipped scenario's name, a parsed dict, or a
+Scenario already loaded) and parameter overrides, runs it on the generic master and the chosen
+engine and returns its summary, with this robot's metrics (:mod:`.metrics`); given an output
+folder it writes ``results.csv``, ``summary.json``, the figures, the report page and the
+animation there. It is the unit of work of sweeps and Monte Carlo studies: everything a run
+depends on is in the scenario and the overrides.
 """
 
 from __future__ import annotations
 
 import platform
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
 
-from ..contract import unit_class
-from .components import make_components
-from .master import Master, coupling_report
-from .results import (evaluate_checks, metric_signals, metrics, plant_record, prepare_output_dir,
-                      run_passed, signals, torque_bound, write_csv, write_json)
-from .scenario import Scenario, load_scenario
+from ..cosim.components import make_components, warm_up
+from ..cosim.master import Master, coupling_report
+from ..cosim.results import evaluate_checks, prepare_output_dir, run_passed, write_csv, write_json
+from ..cosim.scenario import Scenario
+from ..plant.declaration import COORDINATES
+from .metrics import metric_signals, metrics, signals, torque_bound
+from .record import plant_record
+from .scenario import load_scenario, told_delays
 
 
 def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str | None = None,
                  engine: str = "fmpy", fmu_dir: Path | str | None = None, progress: bool = False,
                  plots: bool = True, checks: bool = True, animation: bool | None = None,
                  notify=None) -> dict:
-    """Run a scenario with parameter overrides (``{"slow.Qs_ddelta": 1.0}``) and return its
-    summary; with ``out_dir``, also write results.csv, summary.json, the plots, report.html and,
+    """Run a scenario with parameter overrides (``{"slow.Qs_ddelta": 1.0}``; none when ``source``
+    is a Scenario loaded already, which carries its own) and return its summary; with ``out_dir``, also write results.csv, summary.json, the plots, report.html and,
     with ``animation`` (default: the scenario's ``output.animation``), animation.gif there (the
     folder is checked for writing before the run).
 
@@ -38,7 +39,12 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     False`` leaves the scenario's [[checks]] out. ``notify(message)``, if given, is told what
     takes long before the run: building the FMUs, compiling the physics kernels.
     """
-    scenario = load_scenario(source, overrides)
+    if isinstance(source, Scenario):
+        if overrides:
+            raise TypeError("run_scenario: a loaded Scenario carries its overrides; give none")
+        scenario = source
+    else:
+        scenario = load_scenario(source, overrides)
     out = prepare_output_dir(out_dir, scenario.source) if out_dir is not None else None
     comps = make_components(scenario, engine, fmu_dir, notify)
     warm_up(scenario, notify)
@@ -58,44 +64,13 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     finally:
         if bar:
             bar.close()
-    summary = _summary(scenario, overrides, engine, master, result, refs, checks)
+    summary = _summary(scenario, engine, master, result, refs, checks)
     if out is not None:
         summary["files"] = _write(out, scenario, result, summary, plots, animation)
     return summary
 
 
-def warm_up(scenario: Scenario, notify=None, after: float = 1.0) -> None:
-    """Compile the kernels of the built-in units the scenario uses (numba, cached on disk: long
-    only on a first run), or load them in this process, by two steps of each with its defaults
-    (a unit's first step takes another path than the steps after it) and a read of its lazy
-    outputs, so that the run's own steps pay neither; the FMUs of a Python host share them.
-    ``notify`` hears of it when it takes longer than ``after`` seconds."""
-    mids = sorted({s.fmu for s in scenario.components.values() if s.builtin})
-    if not mids:
-        return
-    start, told = time.perf_counter(), []
-
-    def tell():
-        told.append(True)
-        notify("compiling the physics kernels (first run only) ...")
-
-    timer = threading.Timer(after, tell) if notify else None
-    if timer:
-        timer.start()
-    for mid in mids:
-        unit = unit_class(mid)()
-        unit.initialize(0.0)
-        for k in range(2):
-            unit.do_step(k * scenario.step_size, scenario.step_size)
-        unit.refresh_outputs()
-    if timer:
-        timer.cancel()
-        timer.join()
-        if told:
-            notify(f"compiled in {time.perf_counter() - start:.1f} s")
-
-
-def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_checks) -> dict:
+def _summary(scenario: Scenario, engine, master, result, refs, with_checks) -> dict:
     data = result.array()
     columns = {c: data[:, i] for i, c in enumerate(result.columns)}
     sig = signals(columns, refs)
@@ -106,7 +81,7 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
         "scenario": scenario.name,
         "description": scenario.description,
         "source": scenario.source,
-        "overrides": dict(overrides or {}),
+        "overrides": dict(scenario.overrides),
         "engine": engine,
         "completed": result.completed,
         "stop_reason": result.stop_reason,
@@ -128,20 +103,20 @@ def _summary(scenario: Scenario, overrides, engine, master, result, refs, with_c
 
 
 def _coupling(master, scenario: Scenario, result) -> dict:
-    """The order and delays of the connections, and the iterations used (iterative coupling)."""
-    report = coupling_report(master.components, scenario.connections, scenario.algorithm, scenario.order)
+    """The order and delays of the connections (as the algorithm states them), the iterations
+    used (iterative coupling), and the host delays the controllers were told."""
+    report = coupling_report(master.components, scenario.connections, master.algorithm, scenario.order)
     if result.iterations is not None:
         report["iterations"] = result.iterations
-    if scenario.host_delays:
-        report["input_delay"] = scenario.host_delays
+    told = told_delays(scenario)
+    if told:
+        report["input_delay"] = told
     return report
 
 
 def _animated(scenario: Scenario) -> list[str]:
     """The plant's coordinates (see plant_record), which the animation draws: recorded whatever
     output.variables says."""
-    from ..plant.declaration import COORDINATES
-
     plant = plant_record(scenario)
     return [f"{plant['instance']}.{n}" for n in COORDINATES] if plant else []
 
@@ -158,7 +133,7 @@ def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, an
         files += [p.name for p in plot_results(np.asarray(result.times), cols, out,
                                                {"tau_oj": bound} if bound else None, title=scenario.name)]
     if animation and result.times:
-        from ..visuals.animate import run_animation
+        from .animation import run_animation
 
         summary["animation"] = run_animation(out / "animation.gif", result.times, cols, summary)
         files += ["animation.gif"] if "error" not in summary["animation"] else []

@@ -1,0 +1,36 @@
+"""Gauss-Seidel: the components step one after another in the plan's order, each on the outputs
+current just before its step. A sampler stepped before its destination gives it its output at
+t_k (delay 0), after it the one of the previous step (delay 1: the connections that break an
+algebraic loop); a state component stepped before its destination gives its output at t_k+1
+(delay -1, a lead), after it that at t_k (delay 0)."""
+
+from __future__ import annotations
+
+from ..coupling import loop_warning
+from .base import Algorithm
+
+
+class GaussSeidel(Algorithm):
+    name = "gauss-seidel"
+
+    def delay(self, connection, components, position, plan) -> int:
+        before = position[connection.src] < position[connection.dst]
+        if components[connection.src].is_sampler:
+            return 0 if before else 1
+        return -1 if before else 0
+
+    def warnings(self, plan, order) -> list[str]:
+        return [loop_warning(plan.broken)] if plan.broken and order is None else []
+
+    def step(self, t: float, h: float) -> None:
+        take = self.master.bus.take  # mode "clip": the indices are valid, and numpy copies no buffer
+        copy_strings = self.master.copy_strings
+        for gather, inbuf, push, step, pull, strings in self.ports:
+            if gather is not None:
+                take(gather, out=inbuf, mode="clip")
+                push()
+            if strings:
+                copy_strings(strings)
+            step(t, h)
+            pull()
+        self.master.check(t + h)

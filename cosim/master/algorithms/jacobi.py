@@ -1,0 +1,35 @@
+"""Jacobi, the fixed-step algorithm of libcosim and ecos: every input is gathered first, then
+every component steps, then every output is read. Every component so steps on the outputs of the
+previous step: a sampler's output reaches its destination one step late (delay 1), a state
+component's at t_k (delay 0). No order is needed, and any graph runs; the plan's order only
+decides which component is named first when several fail."""
+
+from __future__ import annotations
+
+from ..coupling import StepPlan
+from .base import Algorithm
+
+
+class Jacobi(Algorithm):
+    name = "jacobi"
+
+    def plan(self, components, connections, order=None) -> StepPlan:
+        return StepPlan(super().plan(components, connections, order).order, [])  # nothing to break
+
+    def delay(self, connection, components, position, plan) -> int:
+        return 1 if components[connection.src].is_sampler else 0
+
+    def step(self, t: float, h: float) -> None:
+        take = self.master.bus.take
+        copy_strings = self.master.copy_strings
+        for gather, inbuf, push, _, _, strings in self.ports:
+            if gather is not None:
+                take(gather, out=inbuf, mode="clip")
+                push()
+            if strings:
+                copy_strings(strings)
+        for _, _, _, step, _, _ in self.ports:
+            step(t, h)
+        for _, _, _, _, pull, _ in self.ports:
+            pull()
+        self.master.check(t + h)
