@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..contract import ScenarioError
 from ..cosim.scenario import read_toml, scenario_path, shipped_scenarios
+from ..cosim.scenario.load import override_label
 from ..cosim.scenario.schema import schema_problems
 from ..cosim.scenario.validate import close
 from ..robot.scenario import load_scenario
@@ -229,8 +230,8 @@ def _point(values: dict) -> str:
 
 def _relabel(text: str, sweep: Sweep, overrides: dict, values: dict) -> str:
     """A scenario problem named by the sweep's own key where an override caused it."""
-    for key in overrides:
-        head = f"{key} (override): "
+    for key, value in overrides.items():
+        head = f"{override_label(key, value)}: "
         if text.startswith(head):
             reason = text[len(head):]
             if key in sweep.derived:

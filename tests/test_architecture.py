@@ -215,4 +215,4 @@ def test_cli_user_error_exits_2_with_or_without_debug(capsys):
                  ["run", "paper-ilrci", "--set", "slow.Qs_ddelta=-1", "--debug"]):
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
-        assert "error: " in err and "slow.Qs_ddelta (override): -1 is below the minimum 0" in err
+        assert "error: " in err and "--set slow.Qs_ddelta=-1: -1 is below the minimum 0" in err

@@ -82,12 +82,12 @@ def test_unwritable_results_folder_fails_before_the_run(tmp_path):
 
 
 @pytest.mark.parametrize("setting,expected", [
-    ("slow.Qs_ddelta=-1", "slow.Qs_ddelta (override): -1 is below the minimum 0 declared for Qs_ddelta"),
-    ("plant.integrator=euler", "plant.integrator (override): 'euler' is not a valid Enumeration value (one of rk6 (1), dopri5 (2), rk4 (3))"),
-    ("slow.enable_rc=0", "slow.enable_rc (override): 0 is not a valid Boolean value (true or false)"),
-    ("plant.m_0=0", "plant.m_0 (override)"),
-    ("plnt.m_0=1", "plnt.m_0 (override): 'plnt' is neither a component nor a section of the scenario (did you mean 'plant'?)"),
-    ("experiment.stop_time=1e300", "experiment.stop_time (override): [0, 1e+300] s at step_size 0.001 s is 1e+303 steps"),
+    ("slow.Qs_ddelta=-1", "--set slow.Qs_ddelta=-1: -1 is below the minimum 0 declared for Qs_ddelta"),
+    ("plant.integrator=euler", "--set plant.integrator=euler: 'euler' is not a valid Enumeration value (one of rk6 (1), dopri5 (2), rk4 (3))"),
+    ("slow.enable_rc=0", "--set slow.enable_rc=0: 0 is not a valid Boolean value (true or false)"),
+    ("plant.m_0=0", "--set plant.m_0=0: "),
+    ("plnt.m_0=1", "--set plnt.m_0=1: 'plnt' is neither a component nor a section of the scenario (did you mean 'plant'?)"),
+    ("experiment.stop_time=1e300", "--set experiment.stop_time=1e+300: [0, 1e+300] s at step_size 0.001 s is 1e+303 steps"),
 ])
 def test_a_refused_value_is_one_error_line_naming_file_key_and_reason_before_the_run(setting, expected):
     proc = flexrobot("run", "paper-ilrci", "--set", setting, "--quiet", timeout=60)
@@ -99,7 +99,7 @@ def test_a_refused_value_is_one_error_line_naming_file_key_and_reason_before_the
 
 
 def test_plant_mass_zero_is_refused_by_the_unit_before_the_run():
-    with pytest.raises(ScenarioError, match=r"paper-ilrci.toml: plant.m_0 \(override\): FlexibleSpaceRobot refuses the value: m_0 = 0.0 must be a finite positive number"):
+    with pytest.raises(ScenarioError, match=r"paper-ilrci.toml: --set plant.m_0=0.0: FlexibleSpaceRobot refuses the value: m_0 = 0.0 must be a finite positive number"):
         run_scenario("paper-ilrci", {"plant.m_0": 0.0})
     data = read_toml(shipped_scenarios()["paper-ilrci"])
     data["components"]["slow"]["parameters"]["nominal_J_0"] = 0.0

@@ -77,7 +77,7 @@ BASE = PAPER.read_text()
 
 
 @pytest.mark.parametrize("edit,expected", [
-    (lambda s: s.replace('name = "paper-ilrci"', 'name = "x"\ncolour = "red"'), r"\(top level\): unknown key 'colour'"),
+    (lambda s: s.replace('name = "paper-ilrci"', 'name = "x"\ncolour = "red"'), r"colour: unknown key"),
     (lambda s: s.replace('to = "plant.*"', 'to = "plnt.*"'), r"connections\[2\].to: unknown component 'plnt' \(did you mean 'plant'\?\)"),
     (lambda s: s + '\n[[connections]]\nfrom = "plant.q_00"\nto = "slow.q_0"\n', r"plant has no output 'q_00' \(did you mean 'q_0'"),
     (lambda s: s + '\n[[connections]]\nfrom = "slow.tau_0"\nto = "fast.tau_m1"\n', r"fast.tau_m1 is an output, not an input \(an output cannot be connected to an output\)"),
@@ -108,6 +108,35 @@ def test_invalid_fmu_file_and_every_problem_collected(tmp_path):
     problems = info.value.problems
     assert any("not a valid FMU" in p for p in problems)
     assert any("does not divide" in p for p in problems)
+
+
+def test_schema_wiring_output_and_override_mistakes_come_in_one_pass(tmp_path):
+    """Every problem of a file and of its overrides in one ScenarioError: a mistyped key (with
+    the nearest allowed one, standing for the required key it misses), a wrong type, a
+    connection from a missing output, an unknown recorded variable, a refused value, and each
+    mistaken override named as the --set that made it."""
+    text = (BASE.replace("stop_time = 20.0", "stop_tme = 20.0").replace("Rf = 100.0", "Rf = [1, 2]")
+            + '\n[[connections]]\nfrom = "plant.q_x"\nto = "slow.q_0"\n')
+    text = text.replace("interval = 0.01", 'interval = 0.01\nvariables = ["slow.tau_9", "plant.q_0"]')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, text), {"experiment.algorithm": "gauss", "slow.Qs_ddelta": -1.0,
+                                               "slow.R_f": "abc"})
+    problems = info.value.problems
+    expected = ["experiment.stop_tme: unknown key (did you mean 'stop_time'?)",
+                "--set experiment.algorithm=gauss: 'gauss' is not one of gauss-seidel, jacobi",
+                "components.fast.parameters.Rf: [1, 2] is not of type 'number', 'boolean', 'string'",
+                "--set slow.Qs_ddelta=-1.0: -1.0 is below the minimum 0 declared for Qs_ddelta",
+                "--set slow.R_f=abc: SlowRLC has no variable 'R_f'"]
+    assert all(e in problems for e in expected), problems
+    assert any(p.startswith("connections[") and "plant has no output 'q_x'" in p for p in problems), problems
+    assert any(p.startswith("output.variables[0]: slow has no variable 'tau_9'") for p in problems), problems
+    assert not any("required" in p for p in problems), problems  # the mistyped key stands for it
+
+
+def test_a_mistyped_override_key_is_named_as_the_set_that_made_it():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(PAPER, {"experiment.stop_tim": 3.0})
+    assert info.value.problems == ["--set experiment.stop_tim=3.0: unknown key (did you mean 'stop_time'?)"]
 
 
 def test_malformed_toml_is_one_error_line_without_traceback(tmp_path):

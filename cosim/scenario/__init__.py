@@ -20,8 +20,9 @@ The skeleton is fixed (docs/scenarios.md: name, description, [experiment], [comp
 * a path ending in ``.ssp`` is read as an SSP 1.0 package (:mod:`.ssp`); a bare name such as
   ``paper-ilrci`` is a shipped scenario.
 
-Validation collects every problem and raises one ScenarioError whose lines each name the file,
-the key (an override's key as given, marked ``(override)``) and the reason.
+Validation collects every problem of the schema, the types, the wiring, the outputs, the checks,
+the events and the overrides in one pass and raises one ScenarioError whose lines each name the
+file, the key (an override as ``--set KEY=VALUE``) and the reason.
 """
 
 from ...contract import ScenarioError

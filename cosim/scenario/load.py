@@ -15,7 +15,7 @@ else:  # pragma: no cover
 
 from ...contract import ScenarioError
 from . import validate
-from .schema import SCHEMA, schema_problems
+from .schema import SCHEMA, key_of, schema_errors
 from .spec import Scenario
 
 #: where the shipped scenarios are installed (the repository's scenarios/ folder)
@@ -56,9 +56,21 @@ def read_toml(path: Path) -> dict:
         raise ScenarioError(str(path), [f"not valid TOML: {exc}"]) from exc
 
 
+def override_label(key: str, value) -> str:
+    """How a problem names the override that caused it: ``--set KEY=VALUE``."""
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, str):
+        text = value
+    else:
+        text = repr(value) if isinstance(value, float) else str(value)
+    return f"--set {key}={text}"
+
+
 def apply_overrides(data: dict, overrides: dict | None) -> tuple[dict, dict, list]:
     """A copy of the scenario data with overrides applied, by dotted key, the label of each key
-    an override set (for messages), and the problems with the keys themselves.
+    an override set (:func:`override_label`, for messages), and the problems with the keys
+    themselves.
 
     ``{"slow.Qs_ddelta": 1.0}`` sets a component parameter, ``{"experiment.stop_time": 5.0}`` or
     ``{"name": "x"}`` a scenario key.
@@ -67,23 +79,24 @@ def apply_overrides(data: dict, overrides: dict | None) -> tuple[dict, dict, lis
     labels, problems = {}, []
     comps = out.get("components", {}) if isinstance(out.get("components"), dict) else {}
     for key, value in (overrides or {}).items():
+        label = override_label(key, value)
         head, _, rest = key.partition(".")
         if head in comps and rest:
             comps[head].setdefault("parameters", {})[rest] = value
-            labels[f"components.{head}.parameters.{rest}"] = f"{key} (override)"
+            labels[f"components.{head}.parameters.{rest}"] = label
         elif head in SCHEMA["properties"] and head != "components":
             if rest:
                 section = out.setdefault(head, {})
                 if not isinstance(section, dict):
-                    problems.append(f"{key} (override): {head} is not a table")
+                    problems.append(f"{label}: {head} is not a table")
                     continue
                 section[rest] = value
             else:
                 out[key] = value
-            labels[key] = f"{key} (override)"
+            labels[key] = label
         else:
             known = list(comps) + [k for k in SCHEMA["properties"] if k != "components"]
-            problems.append(f"{key} (override): {head!r} is neither a component nor a section of "
+            problems.append(f"{label}: {head!r} is neither a component nor a section of "
                             f"the scenario{validate.close(head, known)}")
     return out, labels, problems
 
@@ -111,23 +124,23 @@ def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scena
     listing every problem, each naming the file, the key and the reason."""
     raw, origin, base = _read(source)
     data, labels, problems = apply_overrides(raw, overrides)
-    problems += [_label(p, labels) for p in schema_problems(data)]
+    errors = schema_errors(data)
+    ctx = validate.Context(data, base, labels, derived, refused=[path for path, _ in errors])
+    for path, text in errors:
+        ctx.add(key_of(path), text)
+    # every section validated as far as the schema let it through: all problems in one pass
+    ex = validate.experiment(validate.table(data, "experiment"), ctx)
+    specs = validate.components(ctx.components, ctx)
+    validate.parameters(specs, ctx)
+    validate.order(ex["order"], ctx)
+    validate.iterations(ex["iterations"], ctx)
+    connections = validate.connections(validate.items(data, "connections", ctx), ctx)
+    record, every = validate.output(validate.table(data, "output"), ex, ctx)
+    events = validate.events(validate.items(data, "events", ctx), ex, ctx)
+    checks = validate.checks(validate.items(data, "checks", ctx), record, ex["t0"], ctx)
+    problems += ctx.problems
     if problems:
         raise ScenarioError(origin, problems)
-    ctx = validate.Context(data, base, labels, derived)
-    ex = validate.experiment(data["experiment"], ctx)
-    specs = validate.components(data["components"], ctx)
-    validate.parameters(specs, ctx)
-    if ex["order"] is not None:
-        validate.order(ex["order"], ctx)
-    validate.iterations(ex["iterations"], ctx)
-    connections = validate.connections(data.get("connections", []), ctx)
-    n_steps = (ex["t1"] - ex["t0"]) / ex["h"]
-    record, every = validate.output(data.get("output", {}), ex["h"], n_steps, ctx)
-    events = validate.events(data.get("events", []), ex["t0"], ex["t1"], ex["h"], ctx)
-    checks = validate.checks(data.get("checks", []), record, ex["t0"], ctx)
-    if ctx.problems:
-        raise ScenarioError(origin, ctx.problems)
     return Scenario(
         name=data["name"], description=data.get("description", ""), start_time=ex["t0"],
         stop_time=ex["t1"], step_size=ex["h"], algorithm=ex["algorithm"], components=specs,
@@ -136,9 +149,3 @@ def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scena
         iterations=ex["iterations"], tolerance=ex["tolerance"],
         animation=bool(data.get("output", {}).get("animation", False)), data=data,
         variables=ctx.variables, overrides=dict(overrides or {}))
-
-
-def _label(problem: str, labels: dict) -> str:
-    """A schema problem with its key labelled as an override where one set it."""
-    key, sep, rest = problem.partition(": ")
-    return f"{labels[key]}: {rest}" if sep and key in labels else problem

@@ -105,32 +105,51 @@ def key_of(path) -> str:
     return out or "(top level)"
 
 
+def schema_errors(data: dict, schema: dict = SCHEMA) -> list[tuple[tuple, str]]:
+    """Every way ``data`` differs from ``schema``: (path of the key to blame, problem) pairs,
+    one per unknown or missing key and per wrong value. An unknown key names the allowed ones,
+    the nearest first ("did you mean"), and stands in for the required key it mistypes."""
+    from difflib import get_close_matches
+
+    out = []
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path)))
+    mistyped = set()  #: (path, required key) an unknown key there stands for
+    for err in errors:
+        path = tuple(err.absolute_path)
+        if err.validator == "additionalProperties":
+            allowed = list(err.schema.get("properties", {}))
+            absent = [k for k in err.schema.get("required", []) if k not in err.instance]
+            for key in sorted(set(err.instance) - set(allowed)):
+                near = get_close_matches(key, allowed, n=1, cutoff=0.6)
+                hint = f" (did you mean {near[0]!r}?)" if near else (f" (allowed: {', '.join(allowed)})" if allowed else "")
+                out.append(((*path, key), f"unknown key{hint}"))
+                mistyped |= {(path, near[0])} if near and near[0] in absent else set()
+        elif err.validator == "required":
+            for key in err.validator_value:
+                if key not in err.instance and (path, key) not in mistyped:
+                    out.append(((*path, key), "missing (required)"))
+        elif err.validator == "oneOf" and path[:1] == ("checks",):
+            out.append((path, "a check needs 'variable', 'stat' and 'max' and/or 'min', or only 'diverges_before'"))
+        elif err.validator == "enum":
+            out.append((path, f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"))
+        else:
+            out.append((path, err.message))
+    return out + non_finite_errors(data)
+
+
 def schema_problems(data: dict, schema: dict = SCHEMA) -> list[str]:
     """Every way ``data`` differs from ``schema``, one line each, naming the key."""
-    problems = []
-    validator = jsonschema.Draft202012Validator(schema)
-    for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
-        where = key_of(err.absolute_path)
-        if err.validator == "additionalProperties":
-            extra = sorted(set(err.instance) - set(err.schema.get("properties", {})))
-            allowed = err.schema.get("properties")
-            problems.append(f"{where}: unknown key{'s' if len(extra) > 1 else ''} {', '.join(map(repr, extra))}"
-                            + (f" (allowed: {', '.join(allowed)})" if allowed else ""))
-        elif err.validator == "oneOf" and where.startswith("checks"):
-            problems.append(f"{where}: a check needs 'variable', 'stat' and 'max' and/or 'min', or only 'diverges_before'")
-        elif err.validator == "enum":
-            problems.append(f"{where}: {err.instance!r} is not one of {', '.join(map(str, err.validator_value))}")
-        else:
-            problems.append(f"{where}: {err.message}")
-    return problems + non_finite_problems(data)
+    return [f"{key_of(path)}: {text}" for path, text in schema_errors(data, schema)]
 
 
-def non_finite_problems(data, path=()) -> list[str]:
-    """A line for every NaN or infinite number (TOML has them; JSON schemas let them through)."""
+def non_finite_errors(data, path=()) -> list[tuple[tuple, str]]:
+    """(path, problem) for every NaN or infinite number (TOML has them; JSON schemas let them
+    through)."""
     if isinstance(data, float) and not math.isfinite(data):
-        return [f"{key_of(path)}: {data!r} is not a finite number"]
+        return [(path, f"{data!r} is not a finite number")]
     if isinstance(data, dict):
-        return [p for k, v in data.items() for p in non_finite_problems(v, (*path, k))]
+        return [e for k, v in data.items() for e in non_finite_errors(v, (*path, k))]
     if isinstance(data, list):
-        return [p for i, v in enumerate(data) for p in non_finite_problems(v, (*path, i))]
+        return [e for i, v in enumerate(data) for e in non_finite_errors(v, (*path, i))]
     return []

@@ -1,8 +1,10 @@
 """The meaning of a scenario, one small validator per section.
 
-Each validator reads its section of the (schema-checked) data and appends every problem it finds
-to the :class:`Context`, each naming the key and the reason; :func:`flexrobot.cosim.scenario.
-load_scenario` runs them all and raises one ScenarioError. Variables come from a catalogue (the
+Each validator reads its section of the data and appends every problem it finds to the
+:class:`Context`, each naming the key and the reason; :func:`flexrobot.cosim.scenario.
+load_scenario` runs the schema and every validator, and raises one ScenarioError with all of
+their problems. A validator leaves out what the schema refused (``Context.refused``), so a
+mistake is reported once, and every other mistake of the file in the same pass. Variables come from a catalogue (the
 built-in units' declarations, or an FMU's model description), so validating a scenario of
 built-in units imports neither fmpy nor the compiled physics.
 """
@@ -33,15 +35,23 @@ def close(name, candidates) -> str:
 
 
 class Context:
-    """What the validators share: the problems so far and what the components declare."""
+    """What the validators share: the problems so far, what the schema refused, and what the
+    components declare."""
 
-    def __init__(self, data: dict, base: Path, labels: dict, derived=()):
+    def __init__(self, data: dict, base: Path, labels: dict, derived=(), refused=()):
         self.data, self.base, self.labels = data, base, labels
         self.derived = tuple(derived)  #: the derived signals a check may name (the layer above's)
+        self.refused = [tuple(p) for p in refused]  #: paths of keys the schema refused
+        self.components = table(data, "components")
         self.problems: list[str] = []
         self.variables: dict[str, dict] = {}  #: instance -> name -> VarInfo
         self.can_get_state: dict[str, bool] = {}
         self.fed: dict[tuple, str] = {}  #: (instance, input) -> "source.output"
+
+    def broken(self, *path) -> bool:
+        """Whether the schema refused the key at ``path``, something below it or above it."""
+        n = len(path)
+        return any(p[:n] == path or path[:len(p)] == p for p in self.refused)
 
     def add(self, where: str, text: str) -> None:
         self.problems.append(f"{self.labels.get(where, where)}: {text}")
@@ -49,7 +59,7 @@ class Context:
     def resolve(self, ref: str, where: str):
         """(instance, variable pattern) of '<instance>.<variable>', or None (problem added)."""
         inst, dot, var = ref.partition(".")
-        names = self.data["components"]
+        names = self.components
         if inst not in names:
             self.add(where, f"unknown component {inst!r}{close(inst, names)} (components: {', '.join(names)})")
             return None
@@ -61,15 +71,35 @@ class Context:
         return inst, var
 
 
+def table(data, key: str) -> dict:
+    """data[key] where it is a table, else {} (the schema said why)."""
+    value = data.get(key, {}) if isinstance(data, dict) else {}
+    return value if isinstance(value, dict) else {}
+
+
+def items(data: dict, key: str, ctx: Context) -> list[tuple[int, dict]]:
+    """(index, item) of the array data[key] that the schema let through."""
+    value = data.get(key, [])
+    if not isinstance(value, list):
+        return []
+    return [(i, v) for i, v in enumerate(value) if isinstance(v, dict) and not ctx.broken(key, i)]
+
+
 # ---- experiment -----------------------------------------------------------------------------------
 
 def experiment(ex: dict, ctx: Context) -> dict:
-    t0, t1, h = float(ex.get("start_time", 0.0)), float(ex["stop_time"]), float(ex["step_size"])
-    out = dict(t0=t0, t1=t1, h=h, algorithm=ex.get("algorithm", DEFAULT_ALGORITHM),
-               initialization=ex.get("initialization", INITIALIZATIONS[0]), order=ex.get("order"),
-               iterations=int(ex.get("iterations", 1)), tolerance=float(ex.get("tolerance", 1e-8)))
-    if not all(math.isfinite(x) for x in (t0, t1, h)):
-        return out  # reported by the schema pass
+    """The experiment's values, the defaults where a key is absent; t1 and h None where the
+    schema refused them (every check that needs them is then left out)."""
+    def given(key, default=None, kind=float):
+        return kind(ex[key]) if key in ex and not ctx.broken("experiment", key) else default
+
+    t0, t1, h = given("start_time", 0.0), given("stop_time"), given("step_size")
+    out = dict(t0=t0, t1=t1, h=h, algorithm=given("algorithm", DEFAULT_ALGORITHM, str),
+               initialization=given("initialization", INITIALIZATIONS[0], str), order=given("order", None, list),
+               iterations=given("iterations", 1, int), tolerance=given("tolerance", 1e-8))
+    out["n_steps"] = None
+    if t1 is None or h is None:
+        return out
     n = (t1 - t0) / h
     if t1 <= t0:
         ctx.add("experiment.stop_time", f"{t1:g} must be after start_time {t0:g}")
@@ -78,13 +108,17 @@ def experiment(ex: dict, ctx: Context) -> dict:
                                         f"the master runs at most {MAX_STEPS:.0e}")
     elif abs(n - round(n)) > 1e-9 * max(1.0, n):
         ctx.add("experiment.step_size", f"{h} does not divide the interval [{t0}, {t1}] ({n:.6g} steps)")
+    else:
+        out["n_steps"] = n
     if "tolerance" in ex and out["iterations"] == 1:
         ctx.add("experiment.tolerance", "is used only with iterations > 1")
     return out
 
 
 def order(names, ctx: Context) -> None:
-    comps = ctx.data["components"]
+    if names is None:
+        return
+    comps = ctx.components
     for problem in order_problems(comps, names, lambda n: close(n, comps)):
         ctx.add("experiment.order", problem)
 
@@ -103,7 +137,9 @@ def components(specs: dict, ctx: Context) -> dict[str, ComponentSpec]:
     out = {}
     once: dict[Path, str] = {}  #: FMU files that allow one instance per process -> their instance
     for name, spec in specs.items():
-        fmu, params = spec["fmu"], dict(spec.get("parameters", {}))
+        if not isinstance(spec, dict) or "fmu" not in spec or ctx.broken("components", name, "fmu"):
+            continue  # the schema said why; references to it are left out
+        fmu, params = spec["fmu"], dict(table(spec, "parameters"))
         if fmu in units():
             out[name] = ComponentSpec(name, fmu, True, params)
             ctx.variables[name], ctx.can_get_state[name] = catalogue(fmu), True
@@ -172,7 +208,9 @@ def parameters(specs: dict[str, ComponentSpec], ctx: Context) -> None:
         for pname, value in spec.parameters.items():
             where = f"components.{cname}.parameters.{pname}"
             v = vars_.get(pname)
-            if v is None:
+            if ctx.broken("components", cname, "parameters", pname):
+                pass  # the schema said why
+            elif v is None:
                 what = spec.fmu if spec.builtin else "the FMU"
                 ctx.add(where, f"{what} has no variable {pname!r}{close(pname, vars_)}")
             elif v.causality not in ("parameter", "input"):
@@ -236,9 +274,9 @@ def _target(ctx: Context, where: str, d_inst: str, d_var: str) -> bool:
     return True
 
 
-def connections(items: list, ctx: Context) -> list[Connection]:
+def connections(conns: list, ctx: Context) -> list[Connection]:
     made: list[Connection] = []
-    for i, conn in enumerate(items):
+    for i, conn in conns:
         where = f"connections[{i}]"
         src = ctx.resolve(conn["from"], f"{where}.from")
         targets = conn["to"] if isinstance(conn["to"], list) else [conn["to"]]
@@ -273,14 +311,19 @@ def connections(items: list, ctx: Context) -> list[Connection]:
 
 # ---- output, events, checks --------------------------------------------------------------------------
 
-def output(spec: dict, h: float, n_steps: float, ctx: Context) -> tuple[list, int]:
-    interval = float(spec.get("interval", h))
-    every = interval / h
-    if not math.isfinite(every) or abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
-        ctx.add("output.interval", f"{interval} is not a multiple of experiment.step_size {h}")
-        every = 1
+def output(spec: dict, ex: dict, ctx: Context) -> tuple[list, int]:
+    h, n_steps, every = ex["h"], ex["n_steps"], 1
+    if h is not None and "interval" in spec and not ctx.broken("output", "interval"):
+        interval = float(spec["interval"])
+        every = interval / h
+        if not math.isfinite(every) or abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
+            ctx.add("output.interval", f"{interval} is not a multiple of experiment.step_size {h}")
+            every = 1
     record = []
-    for i, ref in enumerate(spec.get("variables", [])):
+    variables = spec.get("variables", []) if not ctx.broken("output", "variables") else []
+    for i, ref in enumerate(variables):
+        if ctx.broken("output", "variables", i):
+            continue
         r = ctx.resolve(ref, f"output.variables[{i}]")
         if r is None:
             continue
@@ -293,23 +336,24 @@ def output(spec: dict, h: float, n_steps: float, ctx: Context) -> tuple[list, in
         record += [f"{inst}.{m}" for m in matched if f"{inst}.{m}" not in record]
     if "variables" not in spec:
         record = [f"{inst}.{n}" for inst in ctx.variables for n in _outputs(ctx, inst)]
-    rows = n_steps / round(every) + 1
-    if n_steps <= MAX_STEPS and rows * max(1, len(record)) > MAX_RECORDED:  # else the steps are reported
+    rows = n_steps / round(every) + 1 if n_steps is not None else 0
+    if rows * max(1, len(record)) > MAX_RECORDED:
         ctx.add("output.interval", f"{rows:.3g} rows of {len(record)} variables is {rows * len(record):.3g} "
                                    f"values; at most {MAX_RECORDED:.0e} are kept (record less often or fewer variables)")
     return record, int(round(every))
 
 
-def events(items: list, t0: float, t1: float, h: float, ctx: Context) -> list[tuple]:
-    out = []
-    for i, ev in enumerate(items):
+def events(evs: list, ex: dict, ctx: Context) -> list[tuple]:
+    t0, t1, h = ex["t0"], ex["t1"], ex["h"]
+    out = []  # (the times are checked only where the experiment's are valid)
+    for i, ev in evs:
         where = f"events[{i}]"
         r = ctx.resolve(ev["variable"], f"{where}.variable")
         if r is None:
             continue
         inst, var = r
         v = ctx.variables[inst].get(var)
-        k = (float(ev["time"]) - t0) / h
+        k = (float(ev["time"]) - t0) / h if ex["n_steps"] is not None else 0.0
         if v is None:
             ctx.add(f"{where}.variable", f"{inst} has no variable {var!r}{close(var, ctx.variables[inst])}")
         elif v.causality != "input" and not (v.causality == "parameter" and v.variability == "tunable"):
@@ -320,16 +364,16 @@ def events(items: list, t0: float, t1: float, h: float, ctx: Context) -> list[tu
                                          f"an event would be overwritten")
         elif (problem := value_problem(v, ev["value"])) is not None:
             ctx.add(f"{where}.value", problem)
-        elif not (0 <= k <= (t1 - t0) / h) or abs(k - round(k)) > 1e-9 * max(1.0, k):
+        elif ex["n_steps"] is not None and (not 0 <= k <= ex["n_steps"] or abs(k - round(k)) > 1e-9 * max(1.0, k)):
             ctx.add(f"{where}.time", f"{ev['time']} is not a communication point in [{t0}, {t1}]")
         else:
             out.append((int(round(k)), inst, var, ev["value"]))
     return out
 
 
-def checks(items: list, record: list, t0: float, ctx: Context) -> list[Check]:
+def checks(cs: list, record: list, t0: float, ctx: Context) -> list[Check]:
     out = []
-    for i, c in enumerate(items):
+    for i, c in cs:
         name = c.get("name", f"check {i}")
         if "diverges_before" in c:
             out.append(Check(name, diverges_before=float(c["diverges_before"])))
