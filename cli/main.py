@@ -92,7 +92,7 @@ def _run(args) -> int:
     scenario = load_scenario(args.scenario, overrides)
     if args.explain:
         return _explain(scenario, args)
-    out = args.out or default_results_dir(scenario.name, overrides, args.engine)
+    out = args.out or default_results_dir(scenario, args.engine)
     summary = run_scenario(scenario, out_dir=out, engine=args.engine,
                            fmu_dir=args.fmu_dir, checks=not args.no_checks,
                            progress=not args.quiet and sys.stderr.isatty(), notify=_tell,

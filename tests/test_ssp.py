@@ -360,3 +360,24 @@ def test_the_exported_closed_loop_runs_20_s_in_libcosim_and_under_jacobi_near_ga
     assert jacobi["coupling"]["input_delay"] == {"slow": 2, "fast": 1}
     np.testing.assert_array_less(jacobi["metrics"]["final_error"], bound)
     np.testing.assert_array_less(libcosim_error, bound)
+
+
+def test_a_run_of_an_ssp_or_a_copied_file_never_shares_the_shipped_scenarios_folder(paper_ssp, tmp_path, monkeypatch):
+    """docs/results.md: a shipped scenario gets results/<name>/, any other file a folder of its
+    own (its name and a hash of its path), whatever name its scenario carries."""
+    from flexrobot.cosim.results import default_results_dir
+
+    ssp, _ = paper_ssp
+    copy = tmp_path / "paper-ilrci.toml"
+    copy.write_text(PAPER.read_text())
+    monkeypatch.chdir(tmp_path)  # the shipped scenario's folder does not depend on where it runs from
+    shipped, by_path, copied, exported = (default_results_dir(load_scenario(s)) for s in ("paper-ilrci", PAPER, copy, ssp))
+    assert shipped == by_path == Path("results/paper-ilrci")
+    assert copied.name.startswith("paper-ilrci--paper-ilrci.toml-") and exported.name.startswith("paper-ilrci--paper.ssp-")
+    assert len({shipped, copied, exported}) == 3
+    again = tmp_path / "other" / "paper.ssp"
+    again.parent.mkdir()
+    again.write_bytes(ssp.read_bytes())
+    assert default_results_dir(load_scenario(again)) != exported  # another file, another folder
+    with_set = default_results_dir(load_scenario(ssp, {"experiment.stop_time": 0.01}), "direct")
+    assert with_set == Path("results") / f"{exported.name}--experiment.stop_time=0.01--direct"

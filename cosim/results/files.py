@@ -18,12 +18,17 @@ _SAFE = re.compile(r"^[A-Za-z0-9_.=+-]+$")
 _MAX_SLUG = 60
 
 
-def default_results_dir(name: str, overrides: dict | None = None, engine: str = "fmpy") -> Path:
-    """``results/<name>/`` for a plain run; ``results/<name>--<overrides>/`` when overrides are
-    given (``key=value`` joined by ``,`` in the order given, or a hash of them where that is long
-    or not a safe file name), with ``--direct`` added for the direct engine. Runs that differ in
-    overrides or engine so never share a folder."""
-    parts = [name]
+def default_results_dir(scenario, engine: str = "fmpy") -> Path:
+    """Where a run of ``scenario`` (a loaded Scenario) writes by default: ``results/<name>/`` for
+    a shipped scenario run as it is; ``results/<name>--<file>-<hash>/`` for any other source (a
+    scenario file elsewhere, an SSP package, exported from a shipped scenario or not: the file's
+    name and a hash of its absolute path, so two files never share a folder, nor one with a
+    shipped scenario); then ``--<overrides>`` when overrides are given (``key=value`` joined by
+    ``,`` in the order given, or a hash of them where that is long or not a safe file name), and
+    ``--direct`` for the direct engine. Runs that differ in what ran, overrides or engine so
+    never share a folder (docs/results.md)."""
+    parts = [scenario.name if _is_shipped(scenario.source) else f"{scenario.name}--{_file_tag(scenario)}"]
+    overrides = scenario.overrides
     if overrides:
         text = ",".join(f"{k}={_text(v)}" for k, v in overrides.items())
         if len(text) > _MAX_SLUG or not _SAFE.match(text.replace(",", "")):
@@ -32,6 +37,23 @@ def default_results_dir(name: str, overrides: dict | None = None, engine: str = 
     if engine != "fmpy":
         parts.append(engine)
     return RESULTS_ROOT / "--".join(parts)
+
+
+def _is_shipped(source: str) -> bool:
+    from ..scenario import shipped_scenarios
+
+    path = Path(source)
+    return path.is_file() and any(path.resolve() == p.resolve() for p in shipped_scenarios().values())
+
+
+def _file_tag(scenario) -> str:
+    """<file name>-<8 hex digits of its absolute path>; for a parsed dict, dict-<of its content>."""
+    if scenario.source == "<scenario>":
+        name, key = "dict", json.dumps(scenario.data, sort_keys=True, default=str)
+    else:
+        path = Path(scenario.source)
+        name, key = (path.name if _SAFE.match(path.name) else "file"), str(path.resolve())
+    return f"{name}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
 
 
 def _text(value) -> str:
