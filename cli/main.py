@@ -108,7 +108,9 @@ def _run(args) -> int:
     if "error" in (summary.get("animation") or {}):
         print(f"warning: no animation: {summary['animation']['error']}", file=sys.stderr)
     print(f"  results in {out}/ (report.html)")
-    return 0 if summary["passed"] else 1
+    for problem in summary.get("write_errors", []):
+        print(f"error: {out}: could not write {problem}", file=sys.stderr)
+    return 0 if summary["passed"] and not summary.get("write_errors") else 1
 
 
 def _animate(args) -> int:

@@ -4,12 +4,35 @@ plant parameters the run used are found (:func:`run_parameters`) and the robot d
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import numpy as np
+
 from ..contract import ResultsError
+from ..cosim.results import read_csv
 from ..plant.params import DEFAULT_PARAMS, PlantParams
-from ..visuals.animate import Animation, check_options, read_results, write_animation
+from ..visuals.animate import Animation, check_options, write_animation
 from .record import plant_record
+
+
+def read_results(results_dir) -> tuple[np.ndarray, dict, dict]:
+    """(times (n,), {column: (n,) array}, summary) of a results folder; ResultsError naming the
+    folder and the file where results.csv or summary.json is missing or unreadable."""
+    folder = Path(results_dir)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder}: not a results folder (no such folder)")
+    try:
+        columns = read_csv(folder / "results.csv")
+        summary = json.loads((folder / "summary.json").read_text())
+    except OSError as exc:
+        raise ResultsError(f"{folder}: cannot read {Path(exc.filename).name} ({exc.strerror})") from exc
+    except ValueError as exc:
+        raise ResultsError(f"{folder}: results.csv or summary.json is not readable ({exc})") from exc
+    times = columns.pop("time", None)
+    if times is None or not len(times) or times.dtype == object:
+        raise ResultsError(f"{folder}: results.csv has no recorded rows under a 'time' column")
+    return times, columns, summary
 
 
 def run_parameters(summary: dict) -> tuple[PlantParams, str]:

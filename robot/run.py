@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.components import make_components, warm_up
-from ..cosim.master import Master, coupling_report
+from ..cosim.master import Master, Recording, coupling_report
 from ..cosim.results import evaluate_checks, prepare_output_dir, run_passed, write_csv, write_json
 from ..cosim.scenario import Scenario
 from ..plant.declaration import COORDINATES
@@ -122,26 +122,41 @@ def _animated(scenario: Scenario) -> list[str]:
 
 
 def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, animation: bool) -> list[str]:
-    data = result.array()
-    write_csv(out / "results.csv", result.times, result.columns, data)
-    files = ["results.csv", "summary.json"]
-    cols = {c: data[:, i] for i, c in enumerate(result.columns)}
-    if plots and result.times:
+    """Write the run's files and return their names. A file that cannot be written is left out,
+    the reason kept in ``summary["write_errors"]``, and every other file is written all the same."""
+    from ..visuals.report import write_report
+
+    recording = result.recording or Recording([])
+    data, text = recording.array(), set(recording.text)
+    cols = {c: recording.column(c) if i in text else data[:, i] for i, c in enumerate(recording.columns)}
+    errors = []
+
+    def attempt(what, write) -> list[str]:
+        try:
+            return write()
+        except Exception as exc:  # noqa: BLE001 - one file's failure must not lose the others
+            errors.append(f"{what}: {type(exc).__name__}: {exc}")
+            return []
+
+    files = attempt("results.csv", lambda: write_csv(out / "results.csv", recording) or ["results.csv"])
+    files.append("summary.json")
+    if plots and recording.times:
         from ..visuals.plots import plot_results
 
         bound = summary["metrics"].get("tau_oj_bound")
-        files += [p.name for p in plot_results(np.asarray(result.times), cols, out,
-                                               {"tau_oj": bound} if bound else None, title=scenario.name)]
-    if animation and result.times:
+        files += attempt("figures", lambda: [p.name for p in plot_results(
+            np.asarray(recording.times), cols, out, {"tau_oj": bound} if bound else None, title=scenario.name)])
+    if animation and recording.times:
         from .animation import run_animation
 
-        summary["animation"] = run_animation(out / "animation.gif", result.times, cols, summary)
+        summary["animation"] = run_animation(out / "animation.gif", recording.times, cols, summary)
         files += ["animation.gif"] if "error" not in summary["animation"] else []
-    from ..visuals.report import write_report
-
     summary["files"] = files + ["report.html"]
+    if not attempt("report.html", lambda: write_report(out, summary, files) and ["report.html"]):
+        summary["files"].remove("report.html")
+    if errors:
+        summary["write_errors"] = errors
     write_json(out / "summary.json", summary)
-    write_report(out, summary, files)
     return summary["files"]
 
 

@@ -19,7 +19,7 @@ from flexrobot.plant import (base_position, end_effector_position, joint_positio
                              link_deflection, rest_state)
 from flexrobot.plant.declaration import COORDINATES, INITIAL_STATE
 from flexrobot.plant.params import DEFAULT_PARAMS, PlantParams
-from flexrobot.robot.animation import animate_results, run_animation, run_parameters
+from flexrobot.robot.animation import animate_results, read_results, run_animation, run_parameters
 from flexrobot.visuals import animate, draw, report
 from flexrobot.visuals.animate import default_scales, frame_times, robot_shape
 
@@ -259,7 +259,7 @@ def test_plant_record_of_a_builtin_plant_and_of_an_fmu_file():
 
 def test_the_animation_uses_the_runs_lengths(tmp_path):
     _results(tmp_path / "run")
-    times, columns, summary = animate.read_results(tmp_path / "run")
+    times, columns, summary = read_results(tmp_path / "run")
     params, _ = run_parameters(summary)
     x = np.array([columns[f"plant.{n}"][0] for n in COORDINATES])
     shape = robot_shape(x, params)

@@ -32,7 +32,6 @@ Drawing is headless: one matplotlib Figure on an Agg canvas whose artists are up
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,8 +42,8 @@ from ..contract import ResultsError, UsageError
 from ..plant.declaration import COORDINATES
 from ..plant.params import DEFAULT_PARAMS, PlantParams
 
-__all__ = ["Animation", "RobotShape", "check_options", "default_scales", "frame_times", "read_results",
-           "robot_shape", "write_animation"]
+__all__ = ["Animation", "RobotShape", "check_options", "default_scales", "frame_times", "robot_shape",
+           "write_animation"]
 
 #: points along each link where its deflected shape is evaluated
 SPAN_POINTS = 41
@@ -170,28 +169,6 @@ def default_scales(states: np.ndarray, params: PlantParams) -> tuple[float, floa
     k = _nice_floor(DEFLECTION_FRACTION * min(params.l_1, params.l_2) / peak) if peak > 0 else 1.0
     k_sigma = _nice_floor(JOINT_ANGLE / sigma) if sigma > 0 else 1.0
     return k, k_sigma
-
-
-# ---- the recorded run ---------------------------------------------------------------------------
-
-def read_results(results_dir) -> tuple[np.ndarray, dict, dict]:
-    """(times (n,), {column: (n,) array}, summary) of a results folder; ResultsError naming the
-    folder and the file where results.csv or summary.json is missing or unreadable."""
-    folder = Path(results_dir)
-    if not folder.is_dir():
-        raise ResultsError(f"{folder}: not a results folder (no such folder)")
-    csv, js = folder / "results.csv", folder / "summary.json"
-    try:
-        header = csv.open().readline().strip().split(",")
-        data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
-        summary = json.loads(js.read_text())
-    except OSError as exc:
-        raise ResultsError(f"{folder}: cannot read {Path(exc.filename).name} ({exc.strerror})") from exc
-    except ValueError as exc:
-        raise ResultsError(f"{folder}: results.csv or summary.json is not readable ({exc})") from exc
-    if data.shape[0] == 0 or header[0] != "time" or data.shape[1] != len(header):
-        raise ResultsError(f"{folder}: results.csv has no recorded rows under a 'time' column")
-    return data[:, 0], {name: data[:, k] for k, name in enumerate(header) if k}, summary
 
 
 def _instance_with(columns: dict, names, preferred: str | None) -> tuple[str | None, list[str]]:

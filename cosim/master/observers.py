@@ -11,6 +11,7 @@ An observer reads values with ``master.get(component, names)`` and sets them wit
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,17 +32,30 @@ class Observer:
 
 @dataclass
 class Recording:
-    """What a Recorder kept: ``times`` and one row of ``columns`` per recorded time."""
+    """What a Recorder kept: ``times`` and one row of ``columns`` per recorded time. Values are
+    numbers (an Integer, Boolean or Enumeration as its number), or text in the ``text``
+    columns (String variables)."""
 
     columns: list[str]
     times: list[float] = field(default_factory=list)
-    rows: list[list[float]] = field(default_factory=list)
+    rows: list[list] = field(default_factory=list)
+    text: list[int] = field(default_factory=list)  #: positions of the String columns
 
     def array(self) -> np.ndarray:
-        return np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))
+        """The values as numbers, rows x columns; a String column is NaN here (see column)."""
+        shape = (len(self.rows), len(self.columns))
+        if not self.text:
+            return np.asarray(self.rows, dtype=float).reshape(shape)
+        text = set(self.text)
+        return np.array([[math.nan if i in text else v for i, v in enumerate(row)] for row in self.rows],
+                        dtype=float).reshape(shape)
 
     def column(self, name: str) -> np.ndarray:
-        return self.array()[:, self.columns.index(name)]
+        """One column: floats, or the texts (an object array) of a String column."""
+        i = self.columns.index(name)
+        if i in self.text:
+            return np.array([row[i] for row in self.rows], dtype=object)
+        return self.array()[:, i]
 
 
 class Recorder(Observer):
@@ -67,6 +81,9 @@ class Recorder(Observer):
         self.recording.rows.append(row)
 
     def initialized(self, master, t0):
+        self.recording.text = [p for comp, (names, positions) in self._groups
+                               for n, p in zip(names, positions)
+                               if master.components[comp].variables[n].type == "String"]
         self._row(master, t0)
 
     def step_complete(self, master, k, t):

@@ -3,6 +3,7 @@ run writes them by default."""
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
 import math
@@ -76,10 +77,40 @@ def prepare_output_dir(path: Path | str, source: str) -> Path:
     return out
 
 
-def write_csv(path: Path, times, columns: list[str], data: np.ndarray) -> None:
-    """``time`` and one column per recorded variable, full precision."""
-    table = np.column_stack([np.asarray(times), data]) if len(times) else np.zeros((0, 1 + len(columns)))
-    np.savetxt(path, table, delimiter=",", header=",".join(["time", *columns]), comments="", fmt="%.17g")
+def write_csv(path: Path, recording) -> None:
+    """results.csv of a Recording: ``time`` and one column per recorded variable, numbers with 17
+    significant digits (what reads back as the same double; an Integer or a Boolean as its whole
+    number), a String as its text, quoted where it holds a comma, a quote or a line break
+    (RFC 4180)."""
+    header = ["time", *recording.columns]
+    if not recording.text:
+        data = recording.array()
+        table = np.column_stack([np.asarray(recording.times), data]) if recording.times else np.zeros((0, len(header)))
+        np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+        return
+    text = set(recording.text)
+    with open(path, "w", newline="") as f:
+        out = csv.writer(f, lineterminator="\n")
+        out.writerow(header)
+        for t, row in zip(recording.times, recording.rows):
+            out.writerow(["%.17g" % t] + [v if i in text else "%.17g" % v for i, v in enumerate(row)])
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The columns of a results.csv by name: floats (read back bit for bit), or the texts (object
+    arrays) of a column that is not all numbers. ValueError if it is not such a table."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows or any(len(r) != len(rows[0]) for r in rows):
+        raise ValueError("not a table with a header and rows of as many values")
+    out = {}
+    for j, name in enumerate(rows[0]):
+        values = [r[j] for r in rows[1:]]
+        try:
+            out[name] = np.array([float(v) for v in values])
+        except ValueError:
+            out[name] = np.array(values, dtype=object)
+    return out
 
 
 def strict(obj):

@@ -386,9 +386,12 @@ def checks(cs: list, record: list, t0: float, ctx: Context) -> list[Check]:
                                                  f"signal{known}{close(ref, ctx.derived)}")
         else:
             r = ctx.resolve(ref, f"checks[{i}].variable")
-            if r is not None and ref not in record:
+            v = ctx.variables[r[0]].get(r[1]) if r is not None else None
+            if v is not None and v.type == "String":
+                ctx.add(f"checks[{i}].variable", f"{ref} is a String; a check takes a statistic of a number")
+            elif r is not None and ref not in record:
                 inst, var = r
-                if var in ctx.variables[inst]:
+                if v is not None:
                     record.append(ref)
                 else:
                     ctx.add(f"checks[{i}].variable", f"{inst} has no variable {var!r}{close(var, ctx.variables[inst])}")
