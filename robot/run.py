@@ -57,7 +57,7 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
                     initialization=scenario.initialization, iterations=scenario.iterations,
                     tolerance=scenario.tolerance, record=record,
                     record_every=scenario.record_every, events=scenario.events,
-                    progress=bar.update_to if bar else None)
+                    progress=bar.update_to if bar else None, real_time=scenario.real_time)
     try:
         result = master.run(scenario.start_time, scenario.stop_time, scenario.step_size,
                             {n: s.parameters for n, s in scenario.components.items()})
@@ -99,6 +99,7 @@ def _summary(scenario: Scenario, engine, master, result, refs, with_checks) -> d
                        "initialization": scenario.initialization,
                        "output_interval": scenario.step_size * scenario.record_every},
         "host": {"python": platform.python_version(), "machine": platform.machine()},
+        **({"real_time": result.real_time} if result.real_time else {}),
     }
 
 

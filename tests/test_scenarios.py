@@ -4,6 +4,7 @@ gets a clear message naming the file, the key and the reason."""
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -170,3 +171,14 @@ def test_scenario_toml_round_trip_keeps_the_design_skeleton():
     assert {c["fmu"] for c in data["components"].values()} == {"FlexibleSpaceRobot", "SlowRLC", "FastLQR"}
     sc = load_scenario(PAPER)
     assert len(sc.connections) == 40 and sc.record_every == 10 and sc.n_steps == 20000
+
+
+def test_real_time_paces_the_steps_with_the_wall_clock_and_reports_the_lag():
+    start = time.perf_counter()
+    summary = run_scenario(PAPER, {"experiment.stop_time": 1.5, "experiment.real_time": 1.0}, engine="direct")
+    wall = time.perf_counter() - start
+    assert summary["completed"] and wall >= 1.4
+    paced = summary["real_time"]
+    assert paced["factor"] == 1.0 and 0 <= paced["late_steps"] <= summary["steps"] and paced["max_lag_s"] >= 0
+    fast = run_scenario(PAPER, {"experiment.stop_time": 0.2}, engine="direct")
+    assert "real_time" not in fast  # absent: as fast as possible, nothing to report

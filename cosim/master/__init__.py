@@ -7,9 +7,9 @@ from .algorithms import ALGORITHMS, Algorithm, GaussSeidel, Iterated, Jacobi, ma
 from .coupling import Connection, StepPlan, connect_by_name, initialization_order, plan_order, step_order
 from .delays import coupling_report, host_delays
 from .execution import INITIALIZATIONS, Component, Master, RunResult
-from .observers import Events, Observer, Progress, Recorder, Recording
+from .observers import Events, Observer, Progress, RealTime, Recorder, Recording
 
 __all__ = ["ALGORITHMS", "Algorithm", "Component", "Connection", "Events", "GaussSeidel",
-           "INITIALIZATIONS", "Iterated", "Jacobi", "Master", "Observer", "Progress", "Recorder",
+           "INITIALIZATIONS", "Iterated", "Jacobi", "Master", "Observer", "Progress", "RealTime", "Recorder",
            "Recording", "RunResult", "StepPlan", "connect_by_name", "coupling_report", "host_delays",
            "initialization_order", "make_algorithm", "plan_order", "step_order"]

@@ -37,7 +37,7 @@ import numpy as np
 from ...contract import ComponentError, CosimError, FlexrobotWarning
 from .algorithms import DEFAULT, Algorithm, make_algorithm
 from .coupling import Connection, initialization_order
-from .observers import Events, Observer, Progress, Recorder, Recording
+from .observers import Events, Observer, Progress, RealTime, Recorder, Recording
 
 INITIALIZATIONS = ("sequential", "simultaneous")
 NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
@@ -78,6 +78,7 @@ class RunResult:
     wall_time_s: float = 0.0
     recording: Recording | None = None  #: what the master's own Recorder kept (``record=``)
     iterations: dict | None = None  #: iterative coupling: repetitions per step, convergence
+    real_time: dict | None = None  #: paced runs: the factor, the late steps, the largest lag (s)
 
     @property
     def columns(self) -> list[str]:
@@ -120,14 +121,14 @@ class Master:
     ``iterations``, ``tolerance``: iterative coupling (:class:`.algorithms.Iterated`).
     ``observers``: :class:`.observers.Observer` instances. Shorthands for the usual observers:
     ``record`` (names "<component>.<variable>", every ``record_every`` steps; the result's
-    ``recording``), ``events`` ((step index, component, variable, value)) and ``progress`` (a
-    callback).
+    ``recording``), ``events`` ((step index, component, variable, value)), ``progress`` (a
+    callback) and ``real_time`` (a factor > 0: the steps paced with the wall clock).
     """
 
     def __init__(self, components: dict, connections: list[Connection], *,
                  algorithm: str | Algorithm = DEFAULT, order=None, initialization=INITIALIZATIONS[0],
                  iterations=1, tolerance=1e-8, observers=(), record=(), record_every=1, events=(),
-                 progress=None):
+                 progress=None, real_time=0.0):
         self.algorithm = make_algorithm(algorithm, iterations, tolerance)
         if initialization not in INITIALIZATIONS:
             raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
@@ -144,6 +145,7 @@ class Master:
         extra = [self.recorder] if self.recorder else []
         extra += [Events(events)] if events else []
         extra += [Progress(progress)] if progress is not None else []
+        extra += [RealTime(real_time)] if real_time else []
         self.observers += extra
         self.n_steps = 0
 

@@ -12,6 +12,7 @@ An observer reads values with ``master.get(component, names)`` and sets them wit
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,3 +124,30 @@ class Progress(Observer):
 
     def step_complete(self, master, k, t):
         self.callback(k + 1, master.n_steps)
+
+
+class RealTime(Observer):
+    """Paces the steps with the wall clock, as for hardware in the loop: the step that ends at
+    simulated time t is held until t_0 + (t - t_0) / factor seconds of wall time have passed since
+    initialization (factor 1: real time, 2: twice as fast). A step that ends after that moment
+    is late; the result's ``real_time`` reports the factor, the late steps and the largest lag."""
+
+    def __init__(self, factor: float):
+        if not factor > 0:
+            raise ValueError(f"real_time factor {factor!r} must be positive")
+        self.factor = float(factor)
+
+    def initialized(self, master, t0):
+        self.t0, self.start, self.late, self.lag = t0, time.perf_counter(), 0, 0.0
+
+    def step_complete(self, master, k, t):
+        wait = self.start + (t - self.t0) / self.factor - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        else:
+            self.late += 1
+            self.lag = max(self.lag, -wait)
+
+    def finished(self, master, result):
+        if hasattr(self, "start"):
+            result.real_time = {"factor": self.factor, "late_steps": self.late, "max_lag_s": self.lag}

@@ -146,6 +146,6 @@ def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scena
         stop_time=ex["t1"], step_size=ex["h"], algorithm=ex["algorithm"], components=specs,
         connections=connections, record=record, record_every=every, events=events, checks=checks,
         source=origin, initialization=ex["initialization"], order=ex["order"],
-        iterations=ex["iterations"], tolerance=ex["tolerance"],
+        iterations=ex["iterations"], tolerance=ex["tolerance"], real_time=ex["real_time"],
         animation=bool(data.get("output", {}).get("animation", False)), data=data,
         variables=ctx.variables, overrides=dict(overrides or {}))

@@ -32,6 +32,7 @@ SCHEMA = {
                 "order": {"type": "array", "items": {"type": "string"}, "minItems": 1},
                 "iterations": {"type": "integer", "minimum": 1},
                 "tolerance": {"type": "number", "exclusiveMinimum": 0},
+                "real_time": {"type": "number", "minimum": 0},
             },
         },
         "components": {

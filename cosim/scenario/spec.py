@@ -46,6 +46,7 @@ class Scenario:
     iterations: int = 1  #: macro-step iterations (1: none)
     tolerance: float = 1e-8  #: of the iterations: largest change of a coupled input
     animation: bool = False  #: write animation.gif with the results
+    real_time: float = 0.0  #: pace the steps with the wall clock at this factor (0: as fast as possible)
     data: dict = field(repr=False, default_factory=dict)  #: the (overridden) TOML content
     variables: dict = field(repr=False, default_factory=dict)  #: instance -> name -> VarInfo
     overrides: dict = field(default_factory=dict)  #: the overrides applied, by dotted key

@@ -96,7 +96,8 @@ def experiment(ex: dict, ctx: Context) -> dict:
     t0, t1, h = given("start_time", 0.0), given("stop_time"), given("step_size")
     out = dict(t0=t0, t1=t1, h=h, algorithm=given("algorithm", DEFAULT_ALGORITHM, str),
                initialization=given("initialization", INITIALIZATIONS[0], str), order=given("order", None, list),
-               iterations=given("iterations", 1, int), tolerance=given("tolerance", 1e-8))
+               iterations=given("iterations", 1, int), tolerance=given("tolerance", 1e-8),
+               real_time=given("real_time", 0.0))
     out["n_steps"] = None
     if t1 is None or h is None:
         return out
