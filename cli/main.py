@@ -8,16 +8,34 @@ internal error: a short line, the traceback with ``--debug``), 2 the user's mist
 from __future__ import annotations
 
 import argparse
+import re
+import shutil
 import sys
+import textwrap
 import warnings
 from importlib.metadata import version
 from pathlib import Path
 
 from ..contract import FlexrobotError, FlexrobotWarning, UsageError, UserError
 
-EXIT_CODES = """exit codes: 0 done (and the scenario's checks passed); 1 a check failed, a run stopped
-or an internal error (--debug shows its traceback); 2 a mistake in the input (one 'error:' line
-per problem, naming the file, the key and the reason)"""
+#: what each subcommand's exit status means: 0, then 1; 2 is always a mistake in the input
+EXIT_CODES = {
+    "build": ("the FMUs were built", "the build failed"),
+    "check": ("every check passed", "a check failed"),
+    "run": ("the run completed and the scenario's checks passed",
+            "a check failed, the run stopped, or a result file could not be written"),
+    "animate": ("the animation was written", "it could not be drawn"),
+    "sweep": ("every run was made and the sweep's checks passed", "a sweep check failed"),
+    "scenarios": ("listed", "-"),
+    "export": ("the SSP was written", "it could not be written"),
+}
+
+
+def _exit_codes(command: str | None) -> str:
+    done, failed = EXIT_CODES.get(command, ("done", "a failure"))
+    one = f"; 1 {failed}" if failed != "-" else ""
+    return (f"exit codes: 0 {done}{one}, or an internal error (--debug shows its traceback); 2 a mistake in "
+            f"the input (one 'error:' line per problem, naming the file, the key and the reason)")
 
 
 def _overrides(args) -> dict:
@@ -69,7 +87,7 @@ def _export(args) -> int:
     if args.ssp.suffix.lower() != ".ssp":
         raise UsageError(f"--ssp {args.ssp}: the file name must end in .ssp")
     export_ssp(args.scenario, args.ssp, overrides=_overrides(args), fmu_dir=args.fmu_dir,
-               as_written=args.as_written)
+               as_written=args.as_written, notify=_tell)
     print(f"wrote {args.ssp}")
     return 0
 
@@ -77,10 +95,20 @@ def _export(args) -> int:
 def _scenarios(args) -> int:
     from ..cosim.scenario import read_toml, shipped_scenarios
 
+    width = max(60, shutil.get_terminal_size((100, 24)).columns)
     for name, path in shipped_scenarios().items():
-        text = read_toml(path).get("description", "").strip().splitlines()
-        print(f"{name:28s} {text[0] if text else ''}")
+        text = first_sentence(read_toml(path).get("description", ""))
+        print(textwrap.fill(text, width, initial_indent=f"{name:28s} ", subsequent_indent=" " * 29,
+                            break_on_hyphens=False, break_long_words=False))
     return 0
+
+
+def first_sentence(text: str) -> str:
+    """A description's first sentence, whole: up to a '.', '!' or '?' followed by a capital letter
+    or the end ('eq. 13' does not end one)."""
+    text = " ".join(text.split())
+    end = re.search(r"[.!?](?=\s+[A-Z(\[]|$)", text)
+    return text[:end.end()] if end else text
 
 
 def _run(args) -> int:
@@ -130,9 +158,11 @@ def _sweep(args) -> int:
                       progress=not args.quiet and sys.stderr.isatty(), log=print)
     info = table.attrs
     c = info["counts"]
-    print(f"{info['name']}: {c['rows']} of {info['runs']} runs, {c['completed']} completed, {c['failed']} failed, "
-          f"{c['passed']} passed their scenario's checks ({info['wall_time_s']:.1f} s wall)")
-    print("  outcomes: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
+    print(f"{info['name']}: {c['rows']} of {info['runs']} runs: {c['completed']} completed and {c['stopped']} "
+          f"stopped before their stop time; {c['passed']} passed their scenario's checks "
+          f"({info['wall_time_s']:.1f} s wall)")
+    print("  outcomes: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items())
+          + " (failed: the run left no result)")
     for r in info["checks"]:
         print(f"  {r['status'].upper():7s} {r['name']}: {r['detail']}")
     print(f"  results in {info['out']}/")
@@ -160,13 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show the traceback of an error")
     parser = argparse.ArgumentParser(
-        prog="flexrobot", parents=[common], epilog=EXIT_CODES,
+        prog="flexrobot", parents=[common], epilog=_exit_codes(None),
         description="Fully flexible space robot: plant, ILRCI controllers, FMUs and co-simulation.")
     parser.add_argument("--version", action="version", version=f"flexrobot {version('flexrobot')}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def command(name, func, help_):
-        p = sub.add_parser(name, parents=[common], help=help_, description=help_, epilog=EXIT_CODES)
+        p = sub.add_parser(name, parents=[common], help=help_, description=help_, epilog=_exit_codes(name))
         p.set_defaults(func=func)
         return p
 

@@ -118,7 +118,7 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Pat
     if fmus_up_to_date(out):
         return {mid: out / f"{mid}.fmu" for mid in units()}
     if notify:
-        notify(f"building the FMUs in {out} (missing, or built from other code) ...")
+        notify(f"building the FMUs in {out.resolve()} (missing, or built from other code) ...")
     start = time.perf_counter()
     built = build_fmus(out)
     if notify:

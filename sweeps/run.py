@@ -91,7 +91,7 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     out = prepare_output_dir(out_dir or RESULTS_ROOT / sweep.name, sweep.source)
     digest = fingerprint(sweep, engine)
     todo = _todo(out, sweep, cols, digest, resume, len(runs))
-    fmus = _prepare_engine(sweep, scenario, engine, fmu_dir)
+    fmus = _prepare_engine(sweep, scenario, engine, fmu_dir, log)
     earlier = _earlier(out) if len(todo) < len(runs) else {}
     info = {**earlier, **_info(sweep, engine, digest, len(runs), out)}
     write_json(out / "sweep.json", {**info, "status": "running"})
@@ -135,7 +135,7 @@ def _earlier(out: Path) -> dict:
     return {k: data[k] for k in ("scheduler", "workers", "dashboard", "wall_time_s") if data.get(k) is not None}
 
 
-def _prepare_engine(sweep, scenario, engine: str, fmu_dir) -> str | None:
+def _prepare_engine(sweep, scenario, engine: str, fmu_dir, log=None) -> str | None:
     """The folder of the built FMUs (built here, once, where missing or stale), or None."""
     builtin = [s for s in scenario.components.values() if s.builtin]
     if engine == "direct":
@@ -149,7 +149,7 @@ def _prepare_engine(sweep, scenario, engine: str, fmu_dir) -> str | None:
     from ..cosim.build import DEFAULT_OUT, ensure_fmus
 
     folder = Path(fmu_dir or DEFAULT_OUT).resolve()
-    ensure_fmus(folder)
+    ensure_fmus(folder, log)
     return str(folder)
 
 
@@ -174,12 +174,12 @@ def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, dig
     futures = {client.submit(run_one, str(sweep.scenario), runs[i].overrides, engine, fmus,
                              key=f"flexrobot-run-{token}-{i}", pure=False, priority=-i): i for i in todo}
     bar = tqdm(total=len(todo), unit="run", disable=not progress, dynamic_ncols=True)
-    counts = {"completed": 0, "failed": 0}
+    counts = {"completed": 0, "stopped": 0}
     try:
         for fut in as_completed(futures):
             i = futures.pop(fut)
             result = fut.result() if fut.status == "finished" else _lost(fut)
-            counts["completed" if result["completed"] else "failed"] += 1
+            counts["completed" if result["completed"] else "stopped"] += 1
             table.append(row(i, runs[i].values, result, sweep_checks.outcome(result, sweep.classify)))
             bar.set_postfix(counts, refresh=False)
             bar.update()
@@ -230,7 +230,7 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
     outcomes = table["outcome"].value_counts()
     info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,  # all invocations
                 counts={"rows": len(table), "completed": int(table["completed"].sum()),
-                        "failed": int((~table["completed"].astype(bool)).sum()),
+                        "stopped": int((~table["completed"].astype(bool)).sum()),
                         "passed": int(table["passed"].sum()),
                         "outcomes": {k: int(outcomes.get(k, 0)) for k in sweep_checks.OUTCOMES}},
                 checks=results, passed=all(r["passed"] for r in results), files=files + ["report.html"])

@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from flexrobot.cli.main import first_sentence
 from flexrobot.contract import units
 from flexrobot.cosim import ScenarioError, shipped_scenarios
 from flexrobot.cosim.scenario import read_toml
@@ -65,12 +66,16 @@ def test_library_runs_a_shipped_scenario_by_name_and_writes_strict_json(tmp_path
     assert written["checks"][0]["value"] is None and written["checks"][0]["status"] == "fail"
 
 
-def test_scenarios_lists_every_shipped_scenario_with_its_description():
+def test_scenarios_lists_every_shipped_scenario_with_the_whole_first_sentence_of_its_description():
     proc = flexrobot("scenarios")
     assert proc.returncode == 0
-    lines = proc.stdout.strip().splitlines()
-    assert [line.split()[0] for line in lines] == list(shipped_scenarios())
-    assert any(line.startswith("paper-ilrci ") and "ILRCI" in line for line in lines)
+    entries = [line.split(maxsplit=1) for line in proc.stdout.strip().splitlines() if not line.startswith(" ")]
+    assert [e[0] for e in entries] == list(shipped_scenarios())
+    text = " ".join(proc.stdout.split())
+    for name, path in shipped_scenarios().items():
+        first = first_sentence(read_toml(path)["description"])
+        assert first.endswith((".", "!", "?")) and f"{name} {first}" in text, name
+    assert "(K_c = 0 in eq. 13 and in the fast design)." in text  # 'eq. 13' ends no sentence
 
 
 def test_unwritable_results_folder_fails_before_the_run(tmp_path):
@@ -112,11 +117,19 @@ def test_check_of_something_that_is_not_an_fmu_is_a_user_error(tmp_path):
     bogus.write_text("not a zip")
     proc = flexrobot("check", str(bogus))
     assert proc.returncode == 2 and proc.stderr.startswith(f"error: {bogus}: not a valid FMU")
+    proc = flexrobot("check", str(tmp_path))
+    assert proc.returncode == 2 and proc.stderr == f"error: {tmp_path}: a folder, not an FMU: give the path of an .fmu file\n"
 
 
-def test_help_states_the_exit_codes():
-    proc = flexrobot("run", "--help")
-    assert proc.returncode == 0 and "exit codes: 0 done" in " ".join(proc.stdout.split())
+@pytest.mark.parametrize("command,done", [("run", "0 the run completed and the scenario's checks passed; 1 a check failed"),
+                                          ("build", "0 the FMUs were built; 1 the build failed"),
+                                          ("check", "0 every check passed; 1 a check failed"),
+                                          ("sweep", "0 every run was made and the sweep's checks passed")])
+def test_each_subcommands_help_states_its_own_exit_codes(command, done):
+    proc = flexrobot(command, "--help")
+    text = " ".join(proc.stdout.split())
+    assert proc.returncode == 0 and f"exit codes: {done}" in text and "2 a mistake in the input" in text
+    assert command == "run" or "scenario's checks" not in text
 
 
 def test_first_run_says_that_it_builds_the_fmus(tmp_path):

@@ -363,6 +363,7 @@ def test_a_killed_sweep_resumes_with_every_run_once(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(out)]) == 2  # not without --resume
     assert "--resume finishes it" in capsys.readouterr().err
     assert main(["sweep", str(path), "--workers", "1", "--engine", "direct", "--out", str(out), "--resume"]) == 0
+    printed = capsys.readouterr().out
     after = (out / "runs.csv").read_text()
     kept = before[: before.rfind("\n") + 1]
     assert after.startswith(kept)
@@ -370,6 +371,12 @@ def test_a_killed_sweep_resumes_with_every_run_once(tmp_path, capsys):
     assert sorted(runs) == list(range(10))
     refused = [line for line in after.splitlines()[1:] if "below the minimum 0 declared for Q0_0" in line]
     assert refused and all(",false,false,error: ScenarioError:" in line and line.endswith(",failed") for line in refused)
+    # the summary's counts add up, and "failed" means one thing: the outcome of a run with no result
+    counts = json.loads((out / "sweep.json").read_text())["counts"]
+    assert counts["completed"] + counts["stopped"] == sum(counts["outcomes"].values()) == counts["rows"] == 10
+    assert counts["outcomes"]["failed"] == len(refused) <= counts["stopped"]
+    assert f"{counts['completed']} completed and {counts['stopped']} stopped before their stop time" in printed
+    assert f"failed {len(refused)} (failed: the run left no result)" in printed
     path.write_text(RESUMED.replace("seed = 3", "seed = 4"))
     capsys.readouterr()
     assert main(["sweep", str(path), "--engine", "direct", "--out", str(out), "--resume"]) == 2

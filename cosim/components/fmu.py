@@ -78,6 +78,8 @@ def extracted_folders() -> list[Path]:
 def load_description(path: Path):
     """The model description of an FMI 2.0 Co-Simulation FMU; FMUError naming the problem."""
     path = Path(path)
+    if path.is_dir():
+        raise FMUError(f"{path}: a folder, not an FMU: give the path of an .fmu file")
     if not path.is_file():
         raise FMUError(f"{path}: no such FMU file")
     try:

@@ -210,7 +210,7 @@ def build_ssd(scenario, sources: dict) -> etree._Element:
 
 
 def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
-               emit_warnings: bool = True, as_written: bool = False, load=None) -> list[str]:
+               emit_warnings: bool = True, as_written: bool = False, load=None, notify=None) -> list[str]:
     """Write the scenario (a path or dict, with overrides) as an SSP 1.0 package at out_path and
     return the warnings (what other tools will not see); they are also issued as
     :class:`SSPWarning` unless ``emit_warnings`` is false.
@@ -221,7 +221,8 @@ def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
     the fast one 1), so that it predicts across it. ``as_written`` exports the scenario unchanged.
     ``load(source, overrides)`` reads the scenario (default :func:`.load.load_scenario`; the
     robot's loader, which tells the controllers their host's delay, for its scenarios).
-    Built-in FMUs come from ``fmu_dir`` (default build/fmus), built first where missing or stale.
+    Built-in FMUs come from ``fmu_dir`` (default build/fmus), built first where missing or stale
+    (``notify(message)`` told).
     Raises ScenarioError for an invalid scenario.
     """
     from .load import load_scenario
@@ -234,7 +235,7 @@ def export_ssp(source, out_path, *, overrides: dict | None = None, fmu_dir=None,
     if any(s.builtin for s in scenario.components.values()):
         from ..build import DEFAULT_OUT, ensure_fmus
 
-        built = ensure_fmus(fmu_dir or DEFAULT_OUT)
+        built = ensure_fmus(fmu_dir or DEFAULT_OUT, notify)
     resources = _resource_names(scenario, built)
     root = build_ssd(scenario, {n: r for n, (_, r) in resources.items()})
     xml = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
