@@ -77,3 +77,15 @@ def metrics(times: np.ndarray, s: dict, bound) -> dict:
         m["peak_deformation"] = {n: stat(v, "max_abs") for n, v in deform.items()}
         m["rms_deformation"] = {n: stat(v, "rms") for n, v in deform.items()}
     return m
+
+
+def metric_unit(column: str) -> str:
+    """The SI unit of a metric or of its runs.csv column (``final_error_0``,
+    ``rms_deformation_q_b``), or "" for one without (a count, a flag)."""
+    for prefix, unit in (("final_error", "rad"), ("rms_error", "rad"), ("peak_tau", "N.m"), ("tau_oj_bound", "N.m")):
+        if column.startswith(prefix):
+            return unit
+    for prefix in ("peak_deformation_", "rms_deformation_"):
+        if column.startswith(prefix):
+            return "rad" if column[len(prefix):].startswith("sigma") else "m"
+    return ""

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..cosim.components import make_components, warm_up
 from ..cosim.master import Master, Recording, coupling_report
-from ..cosim.results import evaluate_checks, prepare_output_dir, run_passed, write_csv, write_json
+from ..cosim.results import evaluate_checks, prepare_output_dir, run_passed, write_csv, write_envelope, write_json
 from ..cosim.scenario import Scenario
 from ..plant.declaration import COORDINATES
 from .metrics import metric_signals, metrics, signals, torque_bound
@@ -55,8 +55,8 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
     bar = _progress_bar(scenario.n_steps) if progress else None
     master = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
                     initialization=scenario.initialization, iterations=scenario.iterations,
-                    tolerance=scenario.tolerance, record=record,
-                    record_every=scenario.record_every, events=scenario.events,
+                    tolerance=scenario.tolerance, record=record, record_every=scenario.record_every,
+                    envelope=scenario.envelope, events=scenario.events,
                     progress=bar.update_to if bar else None, real_time=scenario.real_time)
     try:
         result = master.run(scenario.start_time, scenario.stop_time, scenario.step_size,
@@ -140,13 +140,16 @@ def _write(out: Path, scenario: Scenario, result, summary: dict, plots: bool, an
             return []
 
     files = attempt("results.csv", lambda: write_csv(out / "results.csv", recording) or ["results.csv"])
+    if recording.envelope:
+        files += attempt("envelope.csv", lambda: write_envelope(out / "envelope.csv", recording) or ["envelope.csv"])
     files.append("summary.json")
     if plots and recording.times:
         from ..visuals.plots import plot_results
 
         bound = summary["metrics"].get("tau_oj_bound")
         files += attempt("figures", lambda: [p.name for p in plot_results(
-            np.asarray(recording.times), cols, out, {"tau_oj": bound} if bound else None, title=scenario.name)])
+            np.asarray(recording.times), cols, out, {"tau_oj": bound} if bound else None, title=scenario.name,
+            envelope=recording.envelope)])
     if animation and recording.times:
         from .animation import run_animation
 

@@ -224,9 +224,11 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
     if plots and len(table):
         from ..visuals.sweep_plots import plot_sweep
 
+        from ..robot.metrics import metric_unit
+
+        classify = {**info["classify"], "unit": metric_unit(info["classify"]["metric"])}
         files += [p.name for p in plot_sweep(table, [p.key for p in sweep.parameters], out,
-                                             design=sweep.design, title=sweep.name,
-                                             classify=info["classify"])]
+                                             design=sweep.design, title=sweep.name, classify=classify)]
     outcomes = table["outcome"].value_counts()
     info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,  # all invocations
                 counts={"rows": len(table), "completed": int(table["completed"].sum()),

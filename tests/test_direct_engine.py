@@ -106,3 +106,22 @@ def test_a_new_algorithm_is_a_class_and_one_line_in_the_table(monkeypatch):
     r = Master(comps, conns, algorithm="plant-first", record=["plant.q_0"]).run(0.0, 0.01, H, {})
     assert r.completed and r.steps == 10
     assert not np.array_equal(r.column("plant.q_0"), closed_loop(0.01, H, record=["plant.q_0"]).column("plant.q_0"))
+
+
+def test_the_envelope_is_each_intervals_minimum_maximum_and_mean_of_every_step():
+    """Of a bus value (slow.tau_0, connected) and one that is asked for (plant.E_total): the
+    recorder's envelope over 10-step intervals equals what the same run recorded at every step
+    gives, interval by interval (the value at t_0 for the first)."""
+    refs = ["slow.tau_0", "plant.E_total"]
+    comps, conns = paper_system()
+    coarse = Master(comps, conns, record=["plant.q_0"], record_every=10, envelope=refs).run(0.0, 0.2, H, {})
+    comps, conns = paper_system()
+    fine = Master(comps, conns, record=refs).run(0.0, 0.2, H, {})
+    assert coarse.completed and fine.completed and len(coarse.times) == 21
+    for ref in refs:
+        lo, hi, mean = (np.array(v) for v in coarse.recording.envelope[ref])
+        every = fine.column(ref)
+        blocks = every[1:].reshape(20, 10)
+        np.testing.assert_array_equal(lo, np.r_[every[0], blocks.min(axis=1)])
+        np.testing.assert_array_equal(hi, np.r_[every[0], blocks.max(axis=1)])
+        np.testing.assert_allclose(mean, np.r_[every[0], blocks.mean(axis=1)], rtol=1e-14, atol=0)

@@ -229,3 +229,59 @@ def test_fast_for_a_long_run(tmp_path):
     cpu = time.process_time() - t0
     assert len(files) == 6
     assert cpu < 3.0, f"{cpu:.2f} s of CPU"  # generous: shared CI machines; ~1 s typical
+
+
+def _spied(figure_name, **call):
+    """The axes of one figure as plot_results leaves them, caught at savefig."""
+    import tempfile
+
+    from matplotlib.figure import Figure
+
+    caught, real = [], Figure.savefig
+
+    def spy(fig, *a, **kw):
+        if str(a[0]).endswith(figure_name):
+            caught.extend(fig.axes)
+        return real(fig, *a, **kw)
+
+    with tempfile.TemporaryDirectory() as d, pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Figure, "savefig", spy)
+        plot_results(out_dir=d, **call)
+    return caught
+
+
+def test_a_signal_with_an_envelope_is_drawn_as_its_band_under_its_mean():
+    t = np.linspace(0, 1, 101)
+    lo, hi, mean = -np.ones(101), np.ones(101) * 3, np.ones(101)
+    ax = _spied("energy.png", times=t, columns={"p.E_total": mean}, envelope={"p.E_total": (lo, hi, mean)})[0]
+    band = ax.collections[0].get_paths()[0].vertices  # fill_between: one polygon
+    assert band[:, 1].min() == -1.0 and band[:, 1].max() == 3.0
+    assert [line.get_label() for line in ax.get_lines()] == ["total energy E, mean"]
+    np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), mean)
+    assert ax.get_legend_handles_labels()[1][0] == "min-max per 10 ms"
+
+
+def test_small_values_are_drawn_scaled_with_the_power_of_ten_in_the_label_and_no_offset_text():
+    t = np.linspace(0, 1, 50)
+    axes = _spied("modal_coordinates.png", times=t, columns={"p.delta_11": 0.02 * np.sin(t), "p.delta_12": 4e-4 * np.sin(9 * t)})
+    assert [ax.get_ylabel() for ax in axes] == ["δ₁₁ (m)", "δ₁₂ (10⁻⁴ m)"]
+    assert np.abs(axes[1].get_lines()[0].get_ydata()).max() == pytest.approx(4 * np.abs(np.sin(9 * t)).max())
+    for ax in axes:
+        ax.figure.canvas.draw()
+        assert ax.yaxis.get_offset_text().get_text() == ""
+
+
+def test_the_tracking_error_is_drawn_on_a_log_axis_with_the_unit_on_the_quantity():
+    t = np.linspace(0, 1, 50)
+    ax = _spied("error_log10.png", times=t, columns={"p.q_0": np.exp(-t), "s.qd_0": np.zeros(50)})[0]
+    assert ax.get_yscale() == "log" and ax.get_ylabel() == "|e₀| (rad)"
+
+
+def test_the_last_time_tick_fits_in_the_figure():
+    t = np.linspace(0, 20, 2001)
+    ax = _spied("tracking.png", times=t, columns={"p.q_0": np.sin(t)})[0]
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    right = max(label.get_window_extent(renderer).x1 for label in ax.get_xticklabels() if label.get_text())
+    assert right <= fig.bbox.x1

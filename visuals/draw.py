@@ -3,9 +3,11 @@ its moving artists created once and moved for every frame. The still parts (axes
 are drawn once and restored for every frame, and only the moving artists drawn over them (blitting):
 text is what costs most to draw.
 
-The picture: the robot in the left panel (x, y in m, equal scales, fixed limits over the run),
-the legend and the readouts (time, q_b, sigma_1, sigma_2) in the right-hand column, where they
-never hide the robot.
+The picture: the robot in the left panel (x, y in m, equal scales, fixed limits over the run:
+every point of the robot within the reach of its chain from the centre of mass), the legend and
+the readouts (time, q_b, sigma_1, sigma_2) in the right-hand column, where they never hide the
+robot. A frame in which part of the robot is outside those limits (a run that diverged) says so
+there, in red, instead of silently losing the robot.
 """
 
 from __future__ import annotations
@@ -106,7 +108,17 @@ def _figure(size, limits, goals_shown: bool, k: float, k_sigma: float):
              va="bottom", ha="left", fontsize=7.5, color="0.25")
     art["title"] = fig.text(0.385, 0.955, "", ha="center", va="center", fontsize=10)
     art["readout"] = fig.text(0.7, 0.23, "", va="bottom", ha="left", fontsize=8, family="monospace")
+    art["outside"] = fig.text(0.7, 0.02, "", va="bottom", ha="left", fontsize=8, color="tab:red")
+    art["limits"] = (x0, x1, y0, y1)
     return fig, canvas, art
+
+
+def _inside(shape, limits) -> bool:
+    """Whether every point of the robot is within the frame's limits (and finite)."""
+    x0, x1, y0, y1 = limits
+    pts = np.vstack([shape.base_outline, *shape.links, shape.tip[None]])
+    return bool(np.all(np.isfinite(pts)) and np.all((pts[:, 0] >= x0) & (pts[:, 0] <= x1)
+                                                    & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)))
 
 
 def _decimals(times) -> int:
@@ -156,6 +168,7 @@ def render_frames(shapes, goals, times, states, params, k: float, k_sigma: float
     with rc_context(_STYLE):
         fig, canvas, art = _figure(size, _limits(shapes, goals, reach), goals is not None, k, k_sigma)
         tick = TICK * min(params.l_1, params.l_2)
+        limits = art.pop("limits")
         moving = [a for key, v in art.items() for a in (v if isinstance(v, list) else [v])]
         moving.sort(key=lambda a: a.get_zorder())  # stable: creation order within a layer
         for a in moving:
@@ -169,6 +182,8 @@ def render_frames(shapes, goals, times, states, params, k: float, k_sigma: float
             art["title"].set_text(f"{title}: t = {times[j]:.{d}f} s" if title else f"t = {times[j]:.{d}f} s")
             art["readout"].set_text(f"q_b = {x[0]:+.4g} m\nσ₁  = {x[8] - x[2]:+.4g} rad\n"
                                     f"σ₂  = {x[9] - x[3]:+.4g} rad")
+            art["outside"].set_text("" if _inside(shape, limits) else
+                                    "part of the robot is outside the\nframe: the run diverged")
             canvas.restore_region(still)
             for a in moving:
                 fig.draw_artist(a)

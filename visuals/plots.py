@@ -7,7 +7,12 @@ is skipped. Rendering is headless: each figure is a ``matplotlib.figure.Figure``
 Agg canvas, so neither pyplot nor the process-wide backend is touched. Non-finite values (a
 diverged run) are left out of the lines, which therefore end where the run stopped being finite.
 Long runs are decimated for drawing by keeping each bucket's minimum and maximum, so peaks
-(torque chattering, divergence) survive.
+(torque chattering, divergence) survive. A signal recorded with its envelope (the minimum,
+maximum and mean over each output interval of its values at every step: ``[output] envelope``)
+is drawn as that band with the mean on top, so a signal that changes sign at every step (the
+motor torques of the paper scenario, and the energy they pump) reads as what it does instead of
+an aliased band of samples. Small or large values are drawn scaled, the power of ten in the unit
+of the axis label ("δ₁₂ (10⁻⁴ m)"), and the tracking error on a log axis.
 
 matplotlib is imported when the function is called, so the rest of ``flexrobot.cosim`` does not
 need it.
@@ -28,14 +33,16 @@ DPI = 120
 MAX_POINTS = 2000
 #: |values| above this are treated as diverged (not drawn): keeps the axis scaling sane
 HUGE = 1e30
-#: log10 floor of |e| for the error figure (|e| = 0 is drawn at this value)
+#: floor of |e| for the error figure's log axis (|e| = 0 is drawn at this value)
 LOG_FLOOR = 1e-16
+#: an axis whose largest |value| is below SMALL or at least LARGE is drawn scaled by a power of ten
+SMALL, LARGE = 1e-2, 1e4
 #: zlib level of the PNGs: the default 6 makes ~10 % smaller files for twice the encoding time
 _COMPRESS = 3
 
 # fixed layout in inches (tight_layout costs more than drawing): figure width, panel height,
 # gap between panels (room for a panel's subtitle), top (title), bottom (x label), left, right
-_WIDTH, _PANEL, _GAP, _TOP, _BOTTOM, _LEFT, _RIGHT = 7.0, 1.55, 0.38, 0.55, 0.5, 0.85, 0.15
+_WIDTH, _PANEL, _GAP, _TOP, _BOTTOM, _LEFT, _RIGHT = 7.0, 1.55, 0.38, 0.55, 0.5, 0.85, 0.3
 #: label offsets from the axes (inches): y label left of the tick labels, x label below them
 _YLABEL, _XLABEL = 0.58, 0.27
 
@@ -59,8 +66,8 @@ _FIGURES = (
                             (f"qd_{i}", f"desired $q_{{d,{i}}}$", dict(color="k", lw=1.1, ls=":")),
                             (f"qh_{i}", f"hybrid $q_{{h,{i}}}$", dict(color="tab:orange", lw=1.0, ls="--"))],
        None, _AXIS[i]) for i in range(3)]),
-    ("error_log10.png", r"Tracking error convergence: $\log_{10}|q_d - q|$, q in rad",
-     [(f"log₁₀|e{_sub(i)}| (rad)", [(f"_log10_e_{i}", rf"$\log_{{10}}|q_{{d,{i}}} - q_{i}|$", _BLUE)], None, _AXIS[i])
+    ("error_log10.png", "Tracking error convergence (log scale)",
+     [(f"|e{_sub(i)}| (rad)", [(f"_abs_e_{i}", rf"$|q_{{d,{i}}} - q_{i}|$", _BLUE)], None, _AXIS[i])
       for i in range(3)]),
     ("base_joint_deformation.png", "Flexible vibration of the base and the joints",
      [("$q_b$ (m)", [("q_b", "base deformation $q_b$", _BLUE)], None, "base"),
@@ -75,16 +82,18 @@ _FIGURES = (
       ("τₙₛ₂ (N·m)", [("tau_ns2", "τₙₛ₂ (slow, joint 2)", _BLUE)], 2, "joint 2"),
       ("τₘ₁ (N·m)", [("tau_m1", "motor τₘ₁", _BLUE),
                     ("tau_nf1", r"fast $\tau_{nf1}$", dict(color="tab:red", lw=0.6, alpha=0.8))],
-       None, "joint 1 motor (after flexibility compensation)"),
+       None, "motor 1, compensated"),
       ("τₘ₂ (N·m)", [("tau_m2", "motor τₘ₂", _BLUE),
                     ("tau_nf2", r"fast $\tau_{nf2}$", dict(color="tab:red", lw=0.6, alpha=0.8))],
-       None, "joint 2 motor (after flexibility compensation)")]),
+       None, "motor 2, compensated")]),
     ("energy.png", "Total mechanical energy",
      [("E (J)", [("E_total", "total energy E", dict(color="tab:blue", lw=1.2))], None, "")]),
 )
 
 
-#: the variables any figure draws (the log10 error ones are derived from q_i and qd_i)
+#: the figures drawn on a log y axis
+_LOG = frozenset({"error_log10.png"})
+#: the variables any figure draws (the |error| ones are derived from q_i and qd_i)
 _USED = frozenset(v for _, _, panels in _FIGURES for _, lines, _, _ in panels for v, _, _ in lines)
 
 _STYLE = {"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8, "axes.grid": True,
@@ -93,13 +102,15 @@ _STYLE = {"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8, "axes.grid"
 
 
 def plot_results(times, columns: dict[str, np.ndarray], out_dir, bounds: dict | None = None,
-                 title: str = "") -> list[pathlib.Path]:
+                 title: str = "", envelope: dict | None = None) -> list[pathlib.Path]:
     """Write the result figures present in ``columns`` to ``out_dir``; return the files written.
 
     times: (n,) seconds. columns: "<instance>.<variable>" -> (n,) array; the variable is what
     follows the first dot (a key without a dot is taken whole), the first instance wins when two
     have the same variable. bounds: optional {"tau_oj": [b0, b1, b2]} (N.m, eq. 49 k0+k1+k2+gamma),
     drawn as dashed +-lines on the tau_0 and tau_ns plots. title: prefixed to every figure's title.
+    envelope: optional "<instance>.<variable>" -> (minimum, maximum, mean) arrays over each
+    output interval, at ``times``: such a variable is drawn as its band and its mean.
 
     Files, in this order, each only if one of its signals is present: tracking.png (fig. 2),
     error_log10.png (fig. 3), base_joint_deformation.png (fig. 4), modal_coordinates.png
@@ -114,11 +125,12 @@ def plot_results(times, columns: dict[str, np.ndarray], out_dir, bounds: dict | 
     t, sig, t_bad = _prepare(times, columns)
     if t.size == 0:
         return []
+    bands = _bands(envelope, t.size, sig)
     tau_bounds = _bounds(bounds)
-    for i in range(3):  # fig. 3: log10 |qd_i - q_i|, |e| = 0 drawn at the floor, NaN stays NaN
+    for i in range(3):  # fig. 3: |qd_i - q_i|, |e| = 0 drawn at the floor, NaN stays NaN
         if f"q_{i}" in sig and f"qd_{i}" in sig:
             with np.errstate(invalid="ignore"):
-                sig[f"_log10_e_{i}"] = np.log10(np.maximum(np.abs(sig[f"qd_{i}"] - sig[f"q_{i}"]), LOG_FLOOR))
+                sig[f"_abs_e_{i}"] = np.maximum(np.abs(sig[f"qd_{i}"] - sig[f"q_{i}"]), LOG_FLOOR)
     title = str(title or "").replace("$", r"\$")  # a literal title, never mathtext
     written: list[pathlib.Path] = []
     with rc_context(_STYLE):
@@ -132,17 +144,25 @@ def plot_results(times, columns: dict[str, np.ndarray], out_dir, bounds: dict | 
             FigureCanvasAgg(fig)
             axes = fig.subplots(n, 1, sharex=True, squeeze=False, gridspec_kw=_margins(fig, n, top))[:, 0]
             for ax, (ylabel, lines, bound_i, sub) in zip(axes, panels):
+                log = name in _LOG
+                scale = 1.0 if log else _scale([sig[v] for v, _, _ in lines if v in sig]
+                                               + [y for v, _, _ in lines if v in bands for y in bands[v][:2]])
                 for var, label, kw in lines:
-                    if var in sig:
-                        ax.plot(*_decimate(t, sig[var]), label=label, **kw)
+                    if var in bands:
+                        _band(ax, t, bands[var], scale, label, kw)
+                    elif var in sig:
+                        tt, yy = _decimate(t, sig[var])
+                        ax.plot(tt, yy / scale, label=label, **kw)
                 if bound_i is not None and tau_bounds is not None and bound_i < len(tau_bounds):
                     b = tau_bounds[bound_i]
                     if math.isfinite(b) and b > 0:
-                        ax.axhline(b, color="tab:gray", ls="--", lw=0.9, label=f"eq. 49 bound ±{b:g} N·m")
-                        ax.axhline(-b, color="tab:gray", ls="--", lw=0.9)
+                        ax.axhline(b / scale, color="tab:gray", ls="--", lw=0.9, label=f"eq. 49 bound ±{b:g} N·m")
+                        ax.axhline(-b / scale, color="tab:gray", ls="--", lw=0.9)
                 if t_bad is not None:
                     ax.axvline(t_bad, color="tab:red", ls=":", lw=1.0)
-                _finish(ax, ylabel, sub)
+                if log:
+                    ax.set_yscale("log")
+                _finish(ax, _scaled_label(ylabel, scale), sub, log)
             axes[-1].set_xlabel("t (s)")
             axes[-1].xaxis.set_label_coords(0.5, -_XLABEL / _PANEL)
             axes[-1].xaxis.set_major_locator(_locator(8))  # shared by the panels
@@ -194,6 +214,69 @@ def _prepare(times, columns: Mapping[str, np.ndarray]):
     return t, sig, t_bad
 
 
+def _bands(envelope, n: int, sig: dict) -> dict:
+    """variable -> (minimum, maximum, mean) float arrays of the drawn variables that have an
+    envelope (the first instance of a name, as for the lines), NaN where not finite."""
+    out = {}
+    for key, parts in (envelope or {}).items():
+        var = str(key).split(".", 1)[1] if "." in str(key) else str(key)
+        if var not in _USED or var in out:
+            continue
+        arrays = []
+        for values in parts:
+            y = np.array(values, dtype=float).ravel()[:n]
+            y = np.concatenate([y, np.full(n - y.size, np.nan)]) if y.size < n else y
+            with np.errstate(invalid="ignore"):
+                y[~(np.abs(y) <= HUGE)] = np.nan
+            arrays.append(y)
+        if len(arrays) == 3 and not np.isnan(arrays[2]).all():
+            out[var] = tuple(arrays)
+            sig.setdefault(var, arrays[2])
+    return out
+
+
+def _band(ax, t, band, scale: float, label: str, kw: dict) -> None:
+    """A signal's envelope as a shaded band (each interval's minimum to maximum) under its mean."""
+    lo, hi, mean = (y / scale for y in band)
+    tb, lo, hi = _decimate_band(t, lo, hi)
+    color = kw.get("color", "tab:blue")
+    interval = f"{(t[1] - t[0]) * 1e3:.3g} ms" if t.size > 1 else "interval"
+    ax.fill_between(tb, lo, hi, color=color, alpha=0.25, lw=0, label=f"min-max per {interval}")
+    ax.plot(*_decimate(t, mean), label=f"{label}, mean", **{**kw, "lw": min(kw.get("lw", 1.0), 1.0)})
+
+
+def _decimate_band(t, lo, hi, max_points: int = MAX_POINTS):
+    """(t, lo, hi) with at most ~max_points points: each bucket's lowest minimum, highest maximum."""
+    k = int(math.ceil(t.size / max_points))
+    if k <= 1:
+        return t, lo, hi
+    m = t.size // k
+    return (t[:m * k:k], np.fmin.reduce(lo[:m * k].reshape(m, k), axis=1),
+            np.fmax.reduce(hi[:m * k].reshape(m, k), axis=1))
+
+
+def _scale(series) -> float:
+    """10^k when the largest finite |value| of the series is below SMALL or at least LARGE (k the
+    power of ten of it, rounded down), else 1."""
+    peaks = [np.nanmax(np.abs(y)) for y in series if y.size and not np.isnan(y).all()]
+    peak = max(peaks, default=0.0)
+    if not math.isfinite(peak) or peak == 0.0 or SMALL <= peak < LARGE:
+        return 1.0
+    return 10.0 ** math.floor(math.log10(peak))
+
+
+_SUPER = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _scaled_label(label: str, scale: float) -> str:
+    """'δ₁₂ (m)' as 'δ₁₂ (10⁻⁴ m)' when drawn divided by scale = 1e-4."""
+    if scale == 1.0:
+        return label
+    power = "10" + str(round(math.log10(scale))).translate(_SUPER)
+    head, sep, unit = label.rpartition(" (")
+    return f"{head} ({power} {unit}" if sep else f"{label} ({power})"
+
+
 def _bounds(bounds):
     if not isinstance(bounds, Mapping) or bounds.get("tau_oj") is None:
         return None
@@ -234,16 +317,15 @@ def _margins(fig, n: int, top: float) -> dict:
                 hspace=_GAP / _PANEL if n > 1 else 0.0)
 
 
-def _finish(ax, ylabel: str, sub: str):
+def _finish(ax, ylabel: str, sub: str, log: bool = False):
     ax.set_ylabel(ylabel)
     # fixed label positions, aligned across panels (automatic ones cost a tick-box search per draw)
     ax.yaxis.set_label_coords(-_YLABEL / (_WIDTH - _LEFT - _RIGHT), 0.5)
-    ax.yaxis.set_major_locator(_locator(5))
-    # values below 1e-3 (modal coordinates, small errors) as mantissas with a "×10⁻⁴" above the
-    # axis: "-0.00025" is wider than the room left of the axis and ran into the y label
-    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useMathText=True)
-    # the offset/scale text ("1e-5") above the tick labels, left of the subtitle
-    ax.yaxis.get_offset_text().set(x=-0.005, horizontalalignment="right", fontsize=8)
+    if not log:
+        ax.yaxis.set_major_locator(_locator(5))
+        # the values are scaled (the power of ten is in the label): plain tick labels, no offset
+        # or "×10⁻⁴" text above the axis, where it ran into the panel's subtitle
+        ax.ticklabel_format(axis="y", style="plain", useOffset=False)
     if sub:
         ax.set_title(sub, loc="left", fontsize=8, color="0.3", y=1.0, pad=3)  # y: no auto-positioning (slow)
     ax.grid(True, alpha=0.4)

@@ -261,11 +261,13 @@ def _animation(folder: Path, summary: dict, files) -> str:
 
 _CAPTIONS = {
     "tracking.png": "Trajectory tracking of q<sub>0</sub>, q<sub>1</sub>, q<sub>2</sub> (rad): actual, desired q<sub>d</sub>, hybrid q<sub>h</sub> (paper Fig. 2).",
-    "error_log10.png": "Tracking error convergence, log<sub>10</sub>|q<sub>d</sub> − q| with q in rad (Fig. 3).",
+    "error_log10.png": "Tracking error convergence, |q<sub>d</sub> − q| (rad) on a log scale (Fig. 3).",
     "base_joint_deformation.png": "Base deformation q<sub>b</sub> (m) and joint deformations σ<sub>1</sub>, σ<sub>2</sub> (rad) (Fig. 4).",
     "modal_coordinates.png": "Modal coordinates δ<sub>ij</sub> of the links (m) (Fig. 5).",
-    "torques.png": "Driving torques (N·m) with the eq. 49 bounds; motor torques after compensation (Fig. 7).",
-    "energy.png": "Total mechanical energy E (J).",
+    "torques.png": "Driving torques (N·m) with the eq. 49 bounds; motor torques after compensation (Fig. 7). "
+                   "A torque recorded with its envelope: its mean over each output interval, over the band of its "
+                   "minimum to maximum there.",
+    "energy.png": "Total mechanical energy E (J); with its envelope, as the torques.",
 }
 
 

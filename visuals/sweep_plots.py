@@ -6,7 +6,7 @@
   second half, peak motor torque, RMS joint deformation; per axis or joint) against the
   parameter, each point coloured by the run's outcome;
 * a grid over two: ``heatmap.png``, the classification metric of the runs that completed (by
-  default the final error, largest axis; log10) and the outcome
+  default the final error, largest axis, on a log colour scale with its unit) and the outcome
   (converged / limit cycle / diverged / failed) over the two parameters;
 * a random design (or a grid over more): ``ecdf.png``, the empirical distribution functions of
   the metrics, and ``scatter.png``, the classification metric against each parameter.
@@ -44,7 +44,8 @@ def plot_sweep(table, keys: list[str], out_dir, *, design: str = "grid", title: 
                classify: dict | None = None) -> list[pathlib.Path]:
     """Write the sweep's figures to ``out_dir``; return the files written. table: runs.csv as a
     DataFrame; keys: the parameter columns as written; classify: the [classify] table
-    (``metric``, ``converged_below``, ``diverged_above``), drawn as threshold lines."""
+    (``metric``, ``converged_below``, ``diverged_above``), drawn as threshold lines, and the
+    metric's ``unit``."""
     from matplotlib import rc_context
 
     out_dir = pathlib.Path(out_dir)
@@ -57,6 +58,11 @@ def plot_sweep(table, keys: list[str], out_dir, *, design: str = "grid", title: 
             return [_heatmaps(table, keys, out_dir / "heatmap.png", title, classify)]
         return [_ecdf_figure(table, out_dir / "ecdf.png", title),
                 _scatter_figure(table, keys, out_dir / "scatter.png", title, classify)]
+
+
+def _with_unit(metric: str, classify: dict) -> str:
+    unit = classify.get("unit", "")
+    return f"{metric} ({unit.replace('.', '·')})" if unit else metric
 
 
 def _figure(n: int, title: str, width: float = _PANEL_W, ncols: int | None = None):
@@ -160,19 +166,21 @@ def _grid(table, keys, values):
 
 def _heatmaps(table, keys, path, title, classify):
     import matplotlib
-    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
     from matplotlib.patches import Patch
 
     fig, (ax_e, ax_o) = _figure(2, f"{title}: {keys[0]} × {keys[1]}", width=_PANEL_W + 0.9)
     metric = classify["metric"]
     value = np.where(table["completed"].astype(bool), _class_value(table, metric), np.nan)  # stopped: blank
-    rows, cols, err = _grid(table, keys, np.log10(_positive(value)))
+    rows, cols, err = _grid(table, keys, _positive(value))
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.88")
-    im = ax_e.pcolormesh(np.ma.masked_invalid(err), cmap=cmap, shading="flat")
-    fig.colorbar(im, ax=ax_e, label=f"log₁₀ {metric}")
+    finite = err[np.isfinite(err)]
+    norm = LogNorm(finite.min(), finite.max()) if finite.size and finite.max() > finite.min() else None
+    im = ax_e.pcolormesh(np.ma.masked_invalid(err), cmap=cmap, norm=norm, shading="flat")
+    fig.colorbar(im, ax=ax_e, label=_with_unit(metric, classify) + ", log scale")
     if err.size <= 144:  # small grids: the value in each cell
         for (r, c), v in np.ndenumerate(err):
-            ax_e.text(c + 0.5, r + 0.5, f"{10 ** v:.2g}" if np.isfinite(v) else "stopped",
+            ax_e.text(c + 0.5, r + 0.5, f"{v:.2g}" if np.isfinite(v) else "stopped",
                       ha="center", va="center", fontsize=7, color="w" if np.isfinite(v) else "0.3")
     names = list(OUTCOME_COLORS)
     _, _, cls = _grid(table, keys, table["outcome"].map(names.index).to_numpy(dtype=float))
@@ -219,7 +227,7 @@ def _scatter_figure(table, keys, path, title, classify):
         ax.axhline(classify["converged_below"], color="tab:green", ls="--", lw=0.8)
         ax.set_yscale("log")
         ax.set_xlabel(key)
-        ax.set_ylabel(metric)
+        ax.set_ylabel(_with_unit(metric, classify))
         if labels:
             ax.set_xticks(range(len(labels)), labels)
     _legend_outcomes(axes[0], table)

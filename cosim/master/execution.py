@@ -121,14 +121,15 @@ class Master:
     ``iterations``, ``tolerance``: iterative coupling (:class:`.algorithms.Iterated`).
     ``observers``: :class:`.observers.Observer` instances. Shorthands for the usual observers:
     ``record`` (names "<component>.<variable>", every ``record_every`` steps; the result's
-    ``recording``), ``events`` ((step index, component, variable, value)), ``progress`` (a
-    callback) and ``real_time`` (a factor > 0: the steps paced with the wall clock).
+    ``recording``, with the minimum, maximum and mean over each interval of the ``envelope``
+    ones), ``events`` ((step index, component, variable, value)), ``progress`` (a callback) and
+    ``real_time`` (a factor > 0: the steps paced with the wall clock).
     """
 
     def __init__(self, components: dict, connections: list[Connection], *,
                  algorithm: str | Algorithm = DEFAULT, order=None, initialization=INITIALIZATIONS[0],
-                 iterations=1, tolerance=1e-8, observers=(), record=(), record_every=1, events=(),
-                 progress=None, real_time=0.0):
+                 iterations=1, tolerance=1e-8, observers=(), record=(), record_every=1, envelope=(),
+                 events=(), progress=None, real_time=0.0):
         self.algorithm = make_algorithm(algorithm, iterations, tolerance)
         if initialization not in INITIALIZATIONS:
             raise CosimError(f"unknown initialization {initialization!r} ({' or '.join(INITIALIZATIONS)})")
@@ -141,7 +142,7 @@ class Master:
             warnings.warn(text, FlexrobotWarning, stacklevel=2)
         self.init_order = initialization_order(components, self.connections, self.order)
         self.observers: list[Observer] = list(observers)
-        self.recorder = Recorder(record, record_every) if record else None
+        self.recorder = Recorder(record, record_every, envelope) if record or envelope else None
         extra = [self.recorder] if self.recorder else []
         extra += [Events(events)] if events else []
         extra += [Progress(progress)] if progress is not None else []
@@ -156,6 +157,11 @@ class Master:
     def set(self, component: str, names: list, values: list) -> None:
         self.components[component].set(names, values)
 
+    def bus_slot(self, component: str, variable: str) -> int | None:
+        """Where a connected output's value is in ``bus``, current after every step (wired runs
+        only), or None for any other variable."""
+        return self._slot.get((component, variable)) if (component, variable) in self._connected else None
+
     # ---- wiring ----------------------------------------------------------------------------------
     def _wire(self) -> None:
         """Bind every component to its part of the bus (after setup: components know their
@@ -163,6 +169,7 @@ class Master:
         comps = self.components
         numeric = [c for c in self.connections if comps[c.src].variables[c.output].type in NUMERIC]
         self._strings = [c for c in self.connections if c not in numeric]
+        self._connected = {(c.src, c.output) for c in numeric}
         outputs = {n: [] for n in comps}
         for c in numeric:
             if c.output not in outputs[c.src]:

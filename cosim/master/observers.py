@@ -41,6 +41,9 @@ class Recording:
     times: list[float] = field(default_factory=list)
     rows: list[list] = field(default_factory=list)
     text: list[int] = field(default_factory=list)  #: positions of the String columns
+    #: "<component>.<variable>" -> its minimum, maximum and mean over each output interval (the
+    #: steps since the previous recorded time, the value at t_0 for the first), one per time
+    envelope: dict = field(default_factory=dict)
 
     def array(self) -> np.ndarray:
         """The values as numbers, rows x columns; a String column is NaN here (see column)."""
@@ -59,19 +62,28 @@ class Recording:
         return self.array()[:, i]
 
 
-class Recorder(Observer):
-    """Records "<component>.<variable>" values at t_0 and after every ``every``-th step."""
+def _grouped(refs) -> list[tuple[str, tuple[list, list]]]:
+    """[(component, ([variable names], [positions in refs]))] of "<component>.<variable>" refs."""
+    groups: dict[str, tuple[list, list]] = {}
+    for position, ref in enumerate(refs):
+        comp, var = ref.split(".", 1)
+        groups.setdefault(comp, ([], []))
+        groups[comp][0].append(var)
+        groups[comp][1].append(position)
+    return list(groups.items())
 
-    def __init__(self, variables, every: int = 1):
+
+class Recorder(Observer):
+    """Records "<component>.<variable>" values at t_0 and after every ``every``-th step, and, of
+    the ``envelope`` variables (numeric), the minimum, maximum and mean of the values at every
+    step over each output interval: what a signal faster than the interval did between samples."""
+
+    def __init__(self, variables, every: int = 1, envelope=()):
         self.recording = Recording(list(variables))
         self.every = max(1, int(every))
-        groups: dict[str, list] = {}
-        for position, ref in enumerate(self.recording.columns):
-            comp, var = ref.split(".", 1)
-            groups.setdefault(comp, ([], []))
-            groups[comp][0].append(var)
-            groups[comp][1].append(position)
-        self._groups = list(groups.items())
+        self._groups = _grouped(self.recording.columns)
+        self._env = list(envelope)
+        self.recording.envelope = {ref: ([], [], []) for ref in self._env}
 
     def _row(self, master, t):
         row = [0.0] * len(self.recording.columns)
@@ -86,10 +98,47 @@ class Recorder(Observer):
                                for n, p in zip(names, positions)
                                if master.components[comp].variables[n].type == "String"]
         self._row(master, t0)
+        if self._env:
+            # values current in the bus after every step are read there, the others asked for
+            slots = [master.bus_slot(*ref.split(".", 1)) for ref in self._env]
+            self._in_bus = np.array([i for i, s in enumerate(slots) if s is not None], dtype=np.intp)
+            self._bus_index = np.array([s for s in slots if s is not None], dtype=np.intp)
+            self._asked = _grouped([ref for ref, s in zip(self._env, slots) if s is None])
+            self._asked_at = np.array([i for i, s in enumerate(slots) if s is None], dtype=np.intp)
+            self._values = np.empty(len(self._env))
+            self._read(master)
+            self._lo, self._hi, self._sum, self._n = self._values.copy(), self._values.copy(), self._values.copy(), 1
+            self._close()
+
+    def _read(self, master) -> None:
+        values = self._values
+        values[self._in_bus] = master.bus.take(self._bus_index)
+        for comp, (names, positions) in self._asked:
+            values[self._asked_at[positions]] = master.get(comp, names)
+
+    def _close(self) -> None:
+        """The interval's minimum, maximum and mean, recorded; a new interval begins."""
+        for i, ref in enumerate(self._env):
+            lo, hi, mean = self.recording.envelope[ref]
+            lo.append(float(self._lo[i]))
+            hi.append(float(self._hi[i]))
+            mean.append(float(self._sum[i] / self._n))
+        self._lo.fill(math.inf)
+        self._hi.fill(-math.inf)
+        self._sum.fill(0.0)
+        self._n = 0
 
     def step_complete(self, master, k, t):
+        if self._env:
+            self._read(master)
+            np.minimum(self._lo, self._values, out=self._lo)
+            np.maximum(self._hi, self._values, out=self._hi)
+            self._sum += self._values
+            self._n += 1
         if (k + 1) % self.every == 0:
             self._row(master, t)
+            if self._env:
+                self._close()
 
 
 class Events(Observer):

@@ -96,6 +96,17 @@ def write_csv(path: Path, recording) -> None:
             out.writerow(["%.17g" % t] + [v if i in text else "%.17g" % v for i, v in enumerate(row)])
 
 
+def write_envelope(path: Path, recording) -> None:
+    """envelope.csv of a Recording: ``time``, then for each variable with an envelope
+    ``<name>.min``, ``<name>.max`` and ``<name>.mean`` over the output interval ending at that time
+    (its steps' values), 17 significant digits."""
+    names = list(recording.envelope)
+    header = ["time"] + [f"{n}.{what}" for n in names for what in ("min", "max", "mean")]
+    parts = [np.asarray(recording.times)] + [np.asarray(v) for n in names for v in recording.envelope[n]]
+    table = np.column_stack(parts) if recording.times else np.zeros((0, len(header)))
+    np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+
+
 def read_csv(path: Path) -> dict[str, np.ndarray]:
     """The columns of a results.csv by name: floats (read back bit for bit), or the texts (object
     arrays) of a column that is not all numbers. ValueError if it is not such a table."""

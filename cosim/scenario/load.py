@@ -135,7 +135,7 @@ def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scena
     validate.order(ex["order"], ctx)
     validate.iterations(ex["iterations"], ctx)
     connections = validate.connections(validate.items(data, "connections", ctx), ctx)
-    record, every = validate.output(validate.table(data, "output"), ex, ctx)
+    record, every, envelope = validate.output(validate.table(data, "output"), ex, ctx)
     events = validate.events(validate.items(data, "events", ctx), ex, ctx)
     checks = validate.checks(validate.items(data, "checks", ctx), record, ex["t0"], ctx)
     problems += ctx.problems
@@ -144,7 +144,7 @@ def load_scenario(source, overrides: dict | None = None, *, derived=()) -> Scena
     return Scenario(
         name=data["name"], description=data.get("description", ""), start_time=ex["t0"],
         stop_time=ex["t1"], step_size=ex["h"], algorithm=ex["algorithm"], components=specs,
-        connections=connections, record=record, record_every=every, events=events, checks=checks,
+        connections=connections, record=record, record_every=every, envelope=envelope, events=events, checks=checks,
         source=origin, initialization=ex["initialization"], order=ex["order"],
         iterations=ex["iterations"], tolerance=ex["tolerance"], real_time=ex["real_time"],
         animation=bool(data.get("output", {}).get("animation", False)), data=data,

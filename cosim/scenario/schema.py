@@ -62,6 +62,7 @@ SCHEMA = {
             "properties": {
                 "interval": {"type": "number", "exclusiveMinimum": 0},
                 "variables": {"type": "array", "items": _REF},
+                "envelope": {"type": "array", "items": _REF},
                 "animation": {"type": "boolean"},
             },
         },

@@ -38,6 +38,7 @@ class Scenario:
     connections: list[Connection]
     record: list[str]
     record_every: int
+    envelope: list[str]  #: "<instance>.<variable>" of which each interval's min, max and mean are kept
     events: list[tuple]  #: (step index, instance, variable, value)
     checks: list[Check]
     source: str

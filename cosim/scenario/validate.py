@@ -312,7 +312,29 @@ def connections(conns: list, ctx: Context) -> list[Connection]:
 
 # ---- output, events, checks --------------------------------------------------------------------------
 
-def output(spec: dict, ex: dict, ctx: Context) -> tuple[list, int]:
+def _matched(spec: dict, key: str, ctx: Context, causalities, numeric: bool = False) -> list[str]:
+    """"<instance>.<variable>" of every variable (of these causalities; numeric: not a String)
+    that the patterns of output.<key> match."""
+    out = []
+    refs = spec.get(key, []) if not ctx.broken("output", key) else []
+    for i, ref in enumerate(refs):
+        where = f"output.{key}[{i}]"
+        r = None if ctx.broken("output", key, i) else ctx.resolve(ref, where)
+        if r is None:
+            continue
+        inst, var = r
+        vars_ = ctx.variables[inst]
+        matched = [n for n in vars_ if fnmatch.fnmatchcase(n, var) and vars_[n].causality in causalities
+                   and not (numeric and vars_[n].type == "String")]
+        if not matched:
+            what = "numeric output" if numeric else "variable"
+            ctx.add(where, f"{inst} has no {what} {var!r}{close(var, vars_)}")
+        out += [f"{inst}.{m}" for m in matched if f"{inst}.{m}" not in out]
+    return out
+
+
+def output(spec: dict, ex: dict, ctx: Context) -> tuple[list, int, list]:
+    """(the recorded variables, steps between recorded rows, the variables with an envelope)."""
     h, n_steps, every = ex["h"], ex["n_steps"], 1
     if h is not None and "interval" in spec and not ctx.broken("output", "interval"):
         interval = float(spec["interval"])
@@ -320,28 +342,16 @@ def output(spec: dict, ex: dict, ctx: Context) -> tuple[list, int]:
         if not math.isfinite(every) or abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
             ctx.add("output.interval", f"{interval} is not a multiple of experiment.step_size {h}")
             every = 1
-    record = []
-    variables = spec.get("variables", []) if not ctx.broken("output", "variables") else []
-    for i, ref in enumerate(variables):
-        if ctx.broken("output", "variables", i):
-            continue
-        r = ctx.resolve(ref, f"output.variables[{i}]")
-        if r is None:
-            continue
-        inst, var = r
-        vars_ = ctx.variables[inst]
-        matched = [n for n in vars_ if fnmatch.fnmatchcase(n, var)
-                   and vars_[n].causality in ("output", "input", "parameter", "local")]
-        if not matched:
-            ctx.add(f"output.variables[{i}]", f"{inst} has no variable {var!r}{close(var, vars_)}")
-        record += [f"{inst}.{m}" for m in matched if f"{inst}.{m}" not in record]
+    record = _matched(spec, "variables", ctx, ("output", "input", "parameter", "local"))
     if "variables" not in spec:
         record = [f"{inst}.{n}" for inst in ctx.variables for n in _outputs(ctx, inst)]
+    envelope = _matched(spec, "envelope", ctx, ("output", "local"), numeric=True)
+    record += [ref for ref in envelope if ref not in record]  # (its samples beside its envelope)
     rows = n_steps / round(every) + 1 if n_steps is not None else 0
-    if rows * max(1, len(record)) > MAX_RECORDED:
+    if rows * max(1, len(record) + 3 * len(envelope)) > MAX_RECORDED:
         ctx.add("output.interval", f"{rows:.3g} rows of {len(record)} variables is {rows * len(record):.3g} "
                                    f"values; at most {MAX_RECORDED:.0e} are kept (record less often or fewer variables)")
-    return record, int(round(every))
+    return record, int(round(every)), envelope
 
 
 def events(evs: list, ex: dict, ctx: Context) -> list[tuple]:
