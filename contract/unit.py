@@ -131,6 +131,14 @@ class Unit:
     DECLARED: dict = {}  #: name -> Variable
     #: outputs y[LAZY_FROM:] are computed only when read (by refresh_outputs), not at every step
     LAZY_FROM: int | None = None
+    #: a unit with a continuous-time form (Model Exchange): (state, its time derivative) name
+    #: pairs in the order of the state vector; a state is an output, its derivative a declared
+    #: variable or a name of its own (exposed as a local). Such a unit implements
+    #: continuous_states, set_continuous_states and derivatives.
+    CONTINUOUS_STATES: tuple[tuple[str, str], ...] = ()
+    #: outputs that belong together, offered as one array too where the FMI version has arrays
+    #: (FMI 3.0): name -> (description, the outputs it holds, in order)
+    ARRAYS: dict[str, tuple[str, tuple[str, ...]]] = {}
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -224,6 +232,16 @@ class Unit:
                 getattr(self, key)[:] = value
             else:
                 setattr(self, key, value)
+
+    def continuous_states(self) -> np.ndarray:  # pragma: no cover - interface (CONTINUOUS_STATES)
+        raise NotImplementedError
+
+    def set_continuous_states(self, x) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def derivatives(self) -> np.ndarray:  # pragma: no cover - interface
+        """d/dt of the continuous states at the current state, inputs and time."""
+        raise NotImplementedError
 
     def setup(self) -> None:  # pragma: no cover - interface
         raise NotImplementedError

@@ -13,7 +13,9 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "kg/m": {"kg": 1, "m": -1},
     "m": {"m": 1},
     "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
     "s": {"s": 1},
 }

@@ -18,6 +18,12 @@ COORDINATES = ("q_b", "q_0", "q_1", "q_2", "delta_11", "delta_12", "delta_21", "
                "q_m1", "q_m2")
 VELOCITIES = tuple("d" + name for name in COORDINATES)
 STATE_NAMES = COORDINATES + VELOCITIES
+#: (state, its time derivative) of the continuous-time form (Model Exchange): a coordinate's is
+#: its velocity, a velocity's the acceleration der(dq)
+CONTINUOUS_STATES = tuple(zip(STATE_NAMES, VELOCITIES + tuple(f"der({v})" for v in VELOCITIES)))
+#: the coordinates and the velocities as arrays too (FMI 3.0)
+OUTPUT_ARRAYS = {"q": ("the 10 generalized coordinates (units: those of q_b ... q_m2)", COORDINATES),
+                 "dq": ("the 10 generalized velocities (units: those of dq_b ... dq_m2)", VELOCITIES)}
 INPUT_NAMES = ("tau_0", "tau_m1", "tau_m2")
 #: The paper's initial state (section 4).
 INITIAL_STATE = np.array([0.0, 1.9, 0.7, 0.5, 0, 0, 0, 0, 0.7, 0.5] + [0.0] * 10)

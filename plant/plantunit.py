@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..contract import IntegrationError, StepError, Unit
-from .declaration import PLANT_VARIABLES, STATE_NAMES, plant_unit_params
+from .declaration import CONTINUOUS_STATES, OUTPUT_ARRAYS, PLANT_VARIABLES, STATE_NAMES, plant_unit_params
 from .integrate import Integrator
-from .model import N_X, _outputs
+from .model import N_X, _outputs, state_derivative
 
 
 class PlantUnit(Unit):
@@ -21,6 +21,8 @@ class PlantUnit(Unit):
 
     VARIABLES = PLANT_VARIABLES
     STATE = ("integrator",)  # and the state x, saved as part of y
+    CONTINUOUS_STATES = CONTINUOUS_STATES
+    ARRAYS = OUTPUT_ARRAYS
     LAZY_FROM = N_X
     _derived = True  #: y[N_X:] is current (before setup: the declared starts)
 
@@ -52,6 +54,18 @@ class PlantUnit(Unit):
     def set_state(self, state) -> None:
         super().set_state(state)
         self._derived = False
+
+    # ---- continuous-time form (Model Exchange): x' = f(x, u), eqs. 9-12 -------------------------
+    def continuous_states(self) -> np.ndarray:
+        return self.x
+
+    def set_continuous_states(self, x) -> None:
+        self.x = x
+
+    def derivatives(self) -> np.ndarray:
+        """dx/dt at the state and the inputs of now; StepError naming a non-finite input."""
+        self.check_inputs()
+        return state_derivative(self.time, self.x, self.u, self.params)
 
     def step(self, t: float, h: float) -> None:
         x = self.y[:N_X]

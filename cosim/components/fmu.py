@@ -1,4 +1,5 @@
-"""Any FMI 2.0 Co-Simulation FMU as a master component, on fmpy's FMU2Slave.
+"""Any FMI 2.0 Co-Simulation FMU as a master component, on fmpy's FMU2Slave (an FMI 3.0 one:
+:mod:`.fmu3`, which ``FMUComponent(name, path)`` returns for an FMI 3.0 file).
 
 The connected Real values cross in one raw ``fmi2SetReal`` / ``fmi2GetReal`` per component and
 step, on preallocated arrays: the inputs from an array the master fills, the outputs straight into
@@ -18,7 +19,7 @@ from ctypes import CDLL, byref
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, platform as fmpy_platform, read_model_description, sharedLibraryExtension
+from fmpy import extract, platform as fmpy_platform, platform_tuple, read_model_description, sharedLibraryExtension
 from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 from fmpy.logging import addLoggerProxy
@@ -76,7 +77,7 @@ def extracted_folders() -> list[Path]:
 
 
 def load_description(path: Path):
-    """The model description of an FMI 2.0 Co-Simulation FMU; FMUError naming the problem."""
+    """The model description of an FMI 2.0 or 3.0 Co-Simulation FMU; FMUError naming the problem."""
     path = Path(path)
     if not path.is_file():
         raise FMUError(f"{path}: no such FMU file")
@@ -84,27 +85,33 @@ def load_description(path: Path):
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises many types for a broken file
         raise FMUError(f"{path}: not a valid FMU ({exc})") from exc
-    if md.fmiVersion != "2.0":
+    fmi3 = md.fmiVersion.startswith("3.")
+    if md.fmiVersion != "2.0" and not fmi3:
         raise FMUError(f"{path}: FMI {md.fmiVersion} is not supported: flexrobot's master runs "
-                       f"FMI 2.0 Co-Simulation FMUs")
+                       f"FMI 2.0 and 3.0 Co-Simulation FMUs")
     if md.coSimulation is None:
         raise FMUError(f"{path}: a Model Exchange FMU (no Co-Simulation interface): flexrobot's "
-                       f"master runs FMI 2.0 Co-Simulation FMUs")
-    _check_binary(path, md.coSimulation.modelIdentifier)
+                       f"master runs FMI 2.0 and 3.0 Co-Simulation FMUs")
+    _check_binary(path, md.coSimulation.modelIdentifier, platform_tuple if fmi3 else fmpy_platform)
     return md
 
 
-def _check_binary(path: Path, model_identifier: str) -> None:
-    """FMUError unless the FMU has a binary for this platform (a source-only FMU, or one built
-    for another platform, cannot run here)."""
+def _check_binary(path: Path, model_identifier: str, folder: str = fmpy_platform) -> None:
+    """FMUError unless the FMU has a binary for this platform in binaries/<folder> (a
+    source-only FMU, or one built for another platform, cannot run here)."""
     with zipfile.ZipFile(path) as z:
         names = z.namelist()
-    if f"binaries/{fmpy_platform}/{model_identifier}{sharedLibraryExtension}" in names:
+    if f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}" in names:
         return
     built = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
-    raise FMUError(f"{path}: no binary for {fmpy_platform} (binaries/{fmpy_platform}/{model_identifier}"
+    raise FMUError(f"{path}: no binary for {folder} (binaries/{folder}/{model_identifier}"
                    f"{sharedLibraryExtension}); it has {', '.join(built) if built else 'none'}"
                    + ("" if built else " (a source-only FMU)"))
+
+
+#: the master's type of an FMI 3.0 type (FMI 2.0's are the master's own)
+_MASTER_TYPES = {"Float64": "Real", "Float32": "Real", **{t: "Integer" for t in (
+    "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")}}
 
 
 def variable_infos(md) -> dict:
@@ -117,14 +124,17 @@ def variable_infos(md) -> dict:
             deps[unknown.variable.name] = any(d.causality == "input" for d in unknown.dependencies)
     out = {}
     for v in md.modelVariables:
+        if v.dimensions or v.dimensionValueReferences:  # FMI 3.0 arrays: the master moves scalars
+            continue
         declared = v.declaredType
         items = tuple((i.name, int(i.value)) for i in declared.items) if declared is not None and declared.items else ()
         lo = v.min if v.min is not None else (declared.min if declared is not None else None)
         hi = v.max if v.max is not None else (declared.max if declared is not None else None)
+        type_ = _MASTER_TYPES.get(v.type, v.type)
         out[v.name] = VarInfo(
-            v.name, v.causality, v.type, v.unit or (declared.unit if declared else "") or "",
-            deps.get(v.name, v.causality == "output"), v.variability or "", _start(v), _number(lo),
-            _number(hi), items, v.description or "")
+            v.name, v.causality, type_, v.unit or (declared.unit if declared else "") or "",
+            deps.get(v.name, v.causality == "output"), v.variability or "", _start(v, type_),
+            _number(lo), _number(hi), items, v.description or "")
     return out
 
 
@@ -132,13 +142,13 @@ def _number(text):
     return None if text is None else float(text)
 
 
-def _start(v):
+def _start(v, type_):
     if v.start is None:
         return None
-    if v.type == "Boolean":
+    if type_ == "Boolean":
         return str(v.start).strip().lower() in ("true", "1")
     try:
-        return {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda x: x)(v.start)
+        return {"Real": float, "Integer": int, "Enumeration": int}.get(type_, lambda x: x)(v.start)
     except (TypeError, ValueError):
         return v.start
 
@@ -171,7 +181,15 @@ def _hot_functions(unzipdir: Path, md, dll):
 
 
 class FMUComponent:
-    """One instance of an FMU file (extracted once per process, see extracted())."""
+    """One instance of an FMU file (extracted once per process, see extracted()); for an FMI 3.0
+    file, an :class:`.fmu3.FMU3Component`."""
+
+    def __new__(cls, name: str, path: Path | str):
+        if cls is FMUComponent and load_description(Path(path)).fmiVersion.startswith("3."):
+            from .fmu3 import FMU3Component
+
+            cls = FMU3Component
+        return super().__new__(cls)
 
     def __init__(self, name: str, path: Path | str):
         self.name = name

@@ -1,0 +1,305 @@
+"""Thin pythonfmu3 adapter: one FMI 3.0 slave over any :class:`flexrobot.contract.Unit`, for
+Co-Simulation and, for a unit with a continuous-time form (``Unit.CONTINUOUS_STATES``), Model
+Exchange in the same FMU.
+
+It is the FMI 2.0 slave (:class:`flexrobot.fmus.adapter.UnitSlave`: values by value reference
+on the unit's arrays, refused values logged and remembered, no exception into the host, the
+whole unit state saved) under pythonfmu3's names (``get_float64``, ``set_int32`` ...), with an
+FMI 3.0 model description generated from the same declaration:
+
+- the declared variables keep their value references and names; Real becomes Float64, Integer
+  Int32, an Enumeration an Enumeration of its own EnumerationType, Boolean and String stay;
+- after them: ``fmu_failed`` (as in FMI 2.0), the independent variable ``time``, the derivatives
+  that are not declared variables (the plant's accelerations ``der(dq_b)`` ...), and arrays of
+  outputs that belong together (``Unit.ARRAYS``: the plant's ``q`` and ``dq``, 10 each);
+- Model Exchange: the state vector is ``CONTINUOUS_STATES``; each state's derivative carries its
+  ``derivative`` attribute; the host sets the states, the time and the inputs, and reads the
+  derivatives (``Unit.derivatives``) and the outputs.
+
+pythonfmu3 0.3.4's binary drops the start time of fmi3EnterInitializationMode and returns
+fmi3OK from every Model Exchange call; the native loader (cosim/native/loader3.c) passes the
+start time on (``setup_experiment``) and answers fmi3Discard where the derivatives could not be
+computed (``derivatives_buffer``). FMI 3.0 log messages are plain text (no printf format).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import datetime
+import math
+
+import numpy as np
+from pythonfmu3 import Fmi3SlaveBase, Fmi3Status
+from pythonfmu3.logmsg import LogMsg
+from pythonfmu3.modelexchange import Fmi3UpdateDiscreteStatesResult
+from xml.etree.ElementTree import Element, SubElement
+
+from .adapter import FAILED_VARIABLE, UnitSlave, _enum_type, _unit_definitions, _xml_value
+
+#: FMI 3.0 type of each declared type
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String",
+              "Enumeration": "Enumeration"}
+def derivative_unit(unit: str) -> str:
+    """The unit of a time derivative: rad -> rad/s, m/s -> m/s2."""
+    if not unit:
+        return "1/s"
+    return unit[:-2] + "/s2" if unit.endswith("/s") else unit + "/s"
+
+
+class UnitSlave3(UnitSlave, Fmi3SlaveBase):
+    """Base of the FMI 3.0 slaves; a generated subclass per FMU sets UNIT, CODE_HASH,
+    description (as for FMI 2.0). Value references: the declaration order, then ``fmu_failed``,
+    ``time``, the undeclared derivatives, the arrays."""
+
+    def __init__(self, **kwargs):
+        kwargs.pop("logger", None)  # pythonfmu3's binary passes its C++ logger: not for Python
+        super().__init__(**kwargs)
+        self.time = 0.0
+        unit, n = self.unit, len(self._names)
+        self.vr_time = n + 1
+        self._states = unit.CONTINUOUS_STATES
+        undeclared = [d for _, d in self._states if d not in unit.DECLARED]
+        self._derivative_vr = {d: n + 2 + i for i, d in enumerate(undeclared)}
+        start = n + 2 + len(undeclared)
+        #: value reference -> (array name, the positions of its outputs in y)
+        self._arrays = {start + i: (name, np.array([unit.OUTPUTS.index(o) for o in outs], dtype=np.intp))
+                        for i, (name, (_, outs)) in enumerate(unit.ARRAYS.items())}
+
+    # ---- logging: FMI 3.0 messages are not printf formats -------------------------------------
+    def log(self, msg, status=Fmi3Status.ok, category=None, debug=False):
+        status = Fmi3Status(int(status))
+        if category is None:
+            category = f"logStatus{status.name.capitalize()}"
+            if category not in self.log_categories:
+                category = "logAll"
+        # the FMI 2.0 slave escapes % for pythonfmu 0.7.0's printf formats: undone here
+        self.log_queue.append(LogMsg(status, category, str(msg).replace("%%", "%"), debug))
+
+    # ---- values: pythonfmu3's names over the FMI 2.0 slave's --------------------------------
+    def _extra(self, vr):
+        """The value (a float or a list) of a variable after the declared ones and fmu_failed."""
+        if vr == self.vr_time:
+            return self.time
+        if vr in self._arrays:
+            _, index = self._arrays[vr]
+            if self.unit.needs_refresh(index):
+                self.unit.refresh_outputs()
+            return self.unit.y[index].tolist()
+        for name, dvr in self._derivative_vr.items():
+            if dvr == vr:
+                return float(self._derivatives()[[d for _, d in self._states].index(name)])
+        return None
+
+    def get_float64(self, vrs):
+        n = len(self._names)
+        if all(vr < n for vr in vrs):
+            return self.get_real(vrs)
+        out = []
+        for vr in vrs:
+            value = self._extra(vr) if vr > n else None
+            if value is None:
+                out.append(float(self._get_any(vr)))
+            elif isinstance(value, list):
+                out.extend(value)
+            else:
+                out.append(value)
+        return out
+
+    def set_float64(self, vrs, values):
+        n = len(self._names)
+        if any(vr > n for vr in vrs):
+            return self._set_any(vrs, values)  # not settable: each refused
+        self.set_real(vrs, values)
+
+    get_int32 = get_int64 = UnitSlave.get_integer
+    set_int32 = set_int64 = UnitSlave.set_integer
+
+    def get_uint64(self, vrs):
+        self._get_any(-1)  # no UInt64 variables: refused
+        return [ctypes.c_uint64(0) for _ in vrs]
+
+    def set_uint64(self, vrs, values):
+        self._set_any([-1], [0])
+
+    def _set_any(self, vrs, values) -> None:
+        n = len(self._names)
+        for vr in vrs:
+            if vr >= n and vr - n < 2 + len(self._derivative_vr) + len(self._arrays):
+                self._fail(f"set of value reference {vr} refused: it is computed by the FMU")
+                return
+        super()._set_any(vrs, values)
+
+    # ---- Model Exchange ----------------------------------------------------------------------
+    def set_time(self, time):
+        self.time = self.unit.time = float(time)
+
+    def get_number_of_continuous_states(self):
+        return len(self._states)
+
+    def get_continuous_states(self):
+        if not self._states:
+            return []
+        if self._initializing:
+            self.unit.outputs_in_initialization()
+        return self.unit.continuous_states().tolist()
+
+    def set_continuous_states(self, values):
+        try:
+            self.unit.set_continuous_states(np.asarray(values, dtype=float))
+        except Exception as exc:  # noqa: BLE001 - nothing may reach the host
+            self._failed("set of the continuous states", exc)
+
+    def _derivatives(self) -> np.ndarray:
+        """The derivatives of the continuous states now; NaN (and the reason logged) when they
+        cannot be computed: a non-finite input or state, or no continuous-time form."""
+        if self._initializing:
+            self.unit.outputs_in_initialization()
+        try:
+            dx = np.asarray(self.unit.derivatives(), dtype=float)
+            if not math.isfinite(float(np.sum(dx))):
+                x = self.unit.continuous_states()
+                bad = next((s for (s, _), v in zip(self._states, x.tolist()) if not math.isfinite(v)), None)
+                raise ValueError(f"state {bad} = {x[[s for s, _ in self._states].index(bad)]!r} is not finite"
+                                 if bad else "the derivatives are not finite")
+            return dx
+        except Exception as exc:  # noqa: BLE001 - a Discard for this call, not a failed FMU
+            detail = str(exc) or type(exc).__name__
+            self.log(f"derivatives at t = {self.time:.9g} s not computed: {detail}", Fmi3Status.discard)
+            return np.full(len(self._states), np.nan)
+
+    def get_continuous_state_derivatives(self):
+        return self._derivatives().tolist()
+
+    def derivatives_buffer(self, out: memoryview) -> bool:
+        """The derivatives into the host's array (the native loader's fmi3GetContinuousState-
+        Derivatives); False when they could not be computed (the loader answers fmi3Discard)."""
+        dx = self._derivatives()
+        out.cast("d")[:] = dx
+        return bool(np.isfinite(dx).all())
+
+    def get_nominals_of_continuous_states(self, size):
+        return [1.0] * size
+
+    def get_number_of_event_indicators(self):
+        return 0
+
+    def get_event_indicators(self):
+        return []
+
+    def update_discrete_states(self):
+        return Fmi3UpdateDiscreteStatesResult()
+
+    # ---- model description -------------------------------------------------------------------
+    def to_xml(self, model_options=None) -> Element:
+        """modelDescription.xml (FMI 3.0) from the unit's declaration."""
+        variables = self.UNIT.VARIABLES
+        cls = type(self)
+        root = Element("fmiModelDescription", dict(
+            fmiVersion="3.0", modelName=self.modelName, instantiationToken=f"{{{self.guid!s}}}",
+            description=cls.description or self.modelName, author=cls.author,
+            version=cls.version, license=cls.license,
+            generationTool="flexrobot build --fmi 3 (pythonfmu3)",
+            generationDateAndTime=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            variableNamingConvention="flat"))
+        common = dict(modelIdentifier=self.modelName, needsExecutionTool="true",
+                      canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
+                      canSerializeFMUState="true")
+        if self._states:
+            SubElement(root, "ModelExchange", dict(common, needsCompletedIntegratorStep="false"))
+        SubElement(root, "CoSimulation", dict(common, canHandleVariableCommunicationStepSize="true",
+                                              hasEventMode="false"))
+        derivative_units = {d: derivative_unit(self.UNIT.DECLARED[s].unit) for s, d in self._states}
+        units = {v.unit for v in variables if v.unit and v.type == "Real"}
+        units |= {u for d, u in derivative_units.items() if d in self._derivative_vr} | {"s"}
+        _unit_definitions(SubElement(root, "UnitDefinitions"), [_Unit(u) for u in units])
+        enums = [v for v in variables if v.type == "Enumeration"]
+        if enums:
+            types = SubElement(root, "TypeDefinitions")
+            for var in enums:
+                t = SubElement(types, "EnumerationType", dict(name=_enum_type(var)))
+                for i, item in enumerate(var.items, start=1):
+                    SubElement(t, "Item", dict(name=item, value=str(i)))
+        cats = SubElement(root, "LogCategories")
+        for name, descr in self.log_categories.items():
+            SubElement(cats, "Category", dict(name=name, description=descr))
+        start, stop, step = self.DEFAULT_EXPERIMENT
+        SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
+        mv = SubElement(root, "ModelVariables")
+        vr_of = {v.name: vr for vr, v in enumerate(variables)}
+        vr_of.update(self._derivative_vr)
+        derivative_of = {d: vr_of[s] for s, d in self._states}
+        for vr, var in enumerate(variables):
+            _variable(mv, vr, var, derivative_of.get(var.name))
+        SubElement(mv, "Boolean", dict(
+            name=FAILED_VARIABLE, valueReference=str(len(variables)), causality="local",
+            variability="discrete", initial="calculated",
+            description="true once the FMU refused a value or a step (the reason is logged)"))
+        SubElement(mv, "Float64", dict(name="time", valueReference=str(self.vr_time), causality="independent",
+                                       variability="continuous", unit="s", description="simulation time"))
+        for name, vr in self._derivative_vr.items():
+            state = next(s for s, d in self._states if d == name)
+            SubElement(mv, "Float64", dict(
+                name=name, valueReference=str(vr), causality="local", variability="continuous",
+                initial="calculated", unit=derivative_units[name], derivative=str(vr_of[state]),
+                description=f"time derivative of {state}"))
+        for vr, (name, index) in self._arrays.items():
+            a = SubElement(mv, "Float64", dict(name=name, valueReference=str(vr), causality="output",
+                                               variability="continuous", initial="calculated",
+                                               description=self.UNIT.ARRAYS[name][0]))
+            SubElement(a, "Dimension", dict(start=str(len(index))))
+        _model_structure(SubElement(root, "ModelStructure"), variables, list(self._arrays),
+                         [vr_of[d] for _, d in self._states])
+        return root
+
+
+class _Unit:
+    """What _unit_definitions reads of a variable: its unit, as a Real."""
+
+    type = "Real"
+
+    def __init__(self, unit):
+        self.unit = unit
+
+
+def _variable(node, vr: int, var, derivative_of) -> None:
+    """One FMI 3.0 variable element: its attributes, start, unit, bounds and derivative."""
+    attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
+                 causality=var.causality, variability=var.variability)
+    if var.items:
+        attrs["declaredType"] = _enum_type(var)
+    if var.causality == "output":
+        attrs["initial"] = "calculated"
+    if var.type == "Real" and var.unit:
+        attrs["unit"] = var.unit
+    if var.type in ("Real", "Integer", "Enumeration"):
+        for bound in ("min", "max"):
+            if getattr(var, bound) is not None:
+                attrs[bound] = _xml_value(getattr(var, bound), var.type)
+    if derivative_of is not None:
+        attrs["derivative"] = str(derivative_of)
+    start = None if var.causality == "output" else _xml_value(var.info().start, var.type)
+    if var.type == "String":
+        SubElement(SubElement(node, "String", attrs), "Start", dict(value=start or ""))
+        return
+    if start is not None:
+        attrs["start"] = start
+    SubElement(node, FMI3_TYPES[var.type], attrs)
+
+
+def _model_structure(node, variables, array_vrs, derivative_vrs) -> None:
+    """Outputs with their dependencies (every input, or none), the state derivatives and the
+    initial unknowns (FMI 3.0: value references)."""
+    inputs = " ".join(str(vr) for vr, v in enumerate(variables) if v.causality == "input")
+    outputs = [(vr, v.depends_on_inputs) for vr, v in enumerate(variables) if v.causality == "output"]
+    outputs += [(vr, False) for vr in array_vrs]
+    for vr, fed in outputs:
+        SubElement(node, "Output", dict(valueReference=str(vr), dependencies=inputs if fed else ""))
+    for vr in derivative_vrs:
+        SubElement(node, "ContinuousStateDerivative", dict(valueReference=str(vr)))
+    initial = [vr for vr, _ in outputs]
+    initial += [vr for vr in derivative_vrs if vr not in initial]
+    for vr in initial:
+        SubElement(node, "InitialUnknown", dict(valueReference=str(vr)))
+
+
+__all__ = ["UnitSlave3", "FMI3_TYPES", "derivative_unit"]
