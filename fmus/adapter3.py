@@ -170,12 +170,18 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def get_continuous_state_derivatives(self):
         return self._derivatives().tolist()
 
-    def derivatives_buffer(self, out: memoryview) -> bool:
-        """The derivatives into the host's array (the native loader's fmi3GetContinuousState-
-        Derivatives); False when they could not be computed (the loader answers fmi3Discard)."""
+    def derivatives_buffer(self, out: memoryview) -> int:
+        """The derivatives into the host's array, for the native loader's fmi3GetContinuous-
+        StateDerivatives: the status it returns (fmi3Discard: not computable, the reason logged;
+        fmi3Error: not as many values as states)."""
+        values = out.cast("d")
+        if len(values) != len(self._states):
+            self.log(f"fmi3GetContinuousStateDerivatives: {len(values)} values asked, the FMU has "
+                     f"{len(self._states)} continuous states", Fmi3Status.error)
+            return int(Fmi3Status.error)
         dx = self._derivatives()
-        out.cast("d")[:] = dx
-        return bool(np.isfinite(dx).all())
+        values[:] = dx
+        return int(Fmi3Status.ok if np.isfinite(dx).all() else Fmi3Status.discard)
 
     def get_nominals_of_continuous_states(self, size):
         return [1.0] * size

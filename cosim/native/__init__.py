@@ -54,15 +54,16 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def compile_loader(dest: Path) -> Path:
-    """loader.c compiled to dest (a shared library); LoaderUnavailable naming the reason."""
+def compile_loader(dest: Path, source: Path = HERE / "loader.c", options: tuple = ()) -> Path:
+    """loader.c (or another source, with more compiler options) compiled to dest (a shared
+    library); LoaderUnavailable naming the reason."""
     if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
         raise LoaderUnavailable(f"native hosts are supported on Linux x86-64 only, not {sys.platform} {platform.machine()}")
     cc = next((c for c in (os.environ.get("CC"), "gcc", "cc") if c and shutil.which(c)), None)
     if cc is None:
         raise LoaderUnavailable("no C compiler (gcc or cc, or $CC) found")
     cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wno-format-truncation",
-           "-Wl,-z,nodelete", "-I", str(fmi_headers()), str(HERE / "loader.c"), "-o", str(dest), "-ldl"]
+           "-Wl,-z,nodelete", *options, "-I", str(fmi_headers()), str(source), "-o", str(dest), "-ldl"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         first = next((line for line in proc.stderr.splitlines() if "error" in line), proc.stderr.strip())
