@@ -45,9 +45,12 @@ def _tell(message: str) -> None:
 
 
 def _build(args) -> int:
-    from ..cosim.build import build_fmus
+    if args.fmi == "3":
+        from ..cosim.build3 import DEFAULT_OUT3, build_fmus3 as build
+    else:
+        from ..cosim.build import DEFAULT_OUT, build_fmus as build
 
-    for path in build_fmus(args.out).values():
+    for path in build(args.out or (DEFAULT_OUT3 if args.fmi == "3" else DEFAULT_OUT)).values():
         print(f"built {path}")
     return 0
 
@@ -169,9 +172,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--set", action="append", metavar="KEY=VALUE", help=what)
 
     p = command("build", _build, "build the three FMUs")
-    p.add_argument("--out", type=Path, default=Path("build/fmus"), help="output folder (default build/fmus)")
+    p.add_argument("--out", type=Path, help="output folder (default build/fmus, with --fmi 3 build/fmus3)")
+    p.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version: 2 (2.0 Co-Simulation, default) or 3 (3.0 Co-Simulation, and "
+                        "Model Exchange for the plant)")
     p = command("check", _check, "check one FMU on its own")
-    p.add_argument("fmu", type=Path, help="an FMI 2.0 Co-Simulation FMU file")
+    p.add_argument("fmu", type=Path, help="an FMI 2.0 or 3.0 Co-Simulation FMU file")
     p = command("run", _run, "run a scenario")
     p.add_argument("scenario", help="a scenario file (TOML), an SSP 1.0 package (.ssp), or the name "
                                     "of a shipped scenario (flexrobot scenarios lists them)")

@@ -94,7 +94,8 @@ def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:
         info = json.loads((out / INFO_FILE).read_text())
     except (OSError, ValueError):
         return False
-    return (info.get("code_hash") == imported_code()[0] and info.get("loader_hash") == loader_hash()
+    return (info.get("fmi", "2.0") == "2.0" and info.get("code_hash") == imported_code()[0]
+            and info.get("loader_hash") == loader_hash()
             and all((out / f"{mid}.fmu").is_file() for mid in BUILTINS))
 
 
