@@ -54,12 +54,14 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def __init__(self, **kwargs):
         kwargs.pop("logger", None)  # pythonfmu3's binary passes its C++ logger: not for Python
         super().__init__(**kwargs)
-        self.time = 0.0
         unit, n = self.unit, len(self._names)
         self.vr_time = n + 1
         self._states = unit.CONTINUOUS_STATES
         undeclared = [d for _, d in self._states if d not in unit.DECLARED]
         self._derivative_vr = {d: n + 2 + i for i, d in enumerate(undeclared)}
+        #: value reference of an undeclared derivative -> its position in the state vector
+        self._derivative_at = {self._derivative_vr[d]: i for i, (_, d) in enumerate(self._states)
+                               if d in self._derivative_vr}
         start = n + 2 + len(undeclared)
         #: value reference -> (array name, the positions of its outputs in y)
         self._arrays = {start + i: (name, np.array([unit.OUTPUTS.index(o) for o in outs], dtype=np.intp))
@@ -79,30 +81,32 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def _extra(self, vr):
         """The value (a float or a list) of a variable after the declared ones and fmu_failed."""
         if vr == self.vr_time:
-            return self.time
+            return self.unit.time
         if vr in self._arrays:
             _, index = self._arrays[vr]
             if self.unit.needs_refresh(index):
                 self.unit.refresh_outputs()
             return self.unit.y[index].tolist()
-        for name, dvr in self._derivative_vr.items():
-            if dvr == vr:
-                return float(self._derivatives()[[d for _, d in self._states].index(name)])
+        if vr in self._derivative_at:
+            return float(self._derivatives()[self._derivative_at[vr]])
         return None
 
+    def _get_any(self, vr):
+        if vr > len(self._names) and vr not in self._arrays:
+            value = self._extra(vr)
+            if value is not None:
+                return value
+        return super()._get_any(vr)
+
     def get_float64(self, vrs):
-        n = len(self._names)
-        if all(vr < n for vr in vrs):
+        if not any(vr in self._arrays for vr in vrs):
             return self.get_real(vrs)
         out = []
-        for vr in vrs:
-            value = self._extra(vr) if vr > n else None
-            if value is None:
-                out.append(float(self._get_any(vr)))
-            elif isinstance(value, list):
-                out.extend(value)
+        for vr in vrs:  # an array gives all its values
+            if vr in self._arrays:
+                out.extend(self._extra(vr))
             else:
-                out.append(value)
+                out.append(float(self._get_any(vr)))
         return out
 
     def set_float64(self, vrs, values):
@@ -131,7 +135,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
 
     # ---- Model Exchange ----------------------------------------------------------------------
     def set_time(self, time):
-        self.time = self.unit.time = float(time)
+        self.unit.time = float(time)
 
     def get_number_of_continuous_states(self):
         return len(self._states)
@@ -164,7 +168,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
             return dx
         except Exception as exc:  # noqa: BLE001 - a Discard for this call, not a failed FMU
             detail = str(exc) or type(exc).__name__
-            self.log(f"derivatives at t = {self.time:.9g} s not computed: {detail}", Fmi3Status.discard)
+            self.log(f"derivatives at t = {self.unit.time:.9g} s not computed: {detail}", Fmi3Status.discard)
             return np.full(len(self._states), np.nan)
 
     def get_continuous_state_derivatives(self):
