@@ -27,6 +27,7 @@ from __future__ import annotations
 import ctypes
 import datetime
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from pythonfmu3 import Fmi3SlaveBase, Fmi3Status
@@ -39,11 +40,44 @@ from .adapter import FAILED_VARIABLE, UnitSlave, _enum_type, _unit_definitions, 
 #: FMI 3.0 type of each declared type
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String",
               "Enumeration": "Enumeration"}
+
+
+@dataclass(frozen=True)
+class Extra:
+    """A variable an FMI 3.0 FMU has beyond the unit's declaration."""
+
+    vr: int
+    name: str
+    causality: str
+    type: str
+    description: str
+    unit: str = ""
+    derivative_of: str = ""  #: a state's derivative: the state
+    outputs: tuple = ()  #: an array: the outputs it holds
+
+
 def derivative_unit(unit: str) -> str:
     """The unit of a time derivative: rad -> rad/s, m/s -> m/s2."""
     if not unit:
         return "1/s"
     return unit[:-2] + "/s2" if unit.endswith("/s") else unit + "/s"
+
+
+def extra_variables(unit) -> list[Extra]:
+    """The FMI 3.0 variables after a Unit class's declared ones, in value-reference order:
+    fmu_failed (as in FMI 2.0), the independent variable time, the derivatives of the continuous
+    states that are not declared variables, the arrays."""
+    n = len(unit.VARIABLES)
+    out = [Extra(n, FAILED_VARIABLE, "local", "Boolean",
+                 "true once the FMU refused a value or a step (the reason is logged)"),
+           Extra(n + 1, "time", "independent", "Float64", "simulation time", "s")]
+    for state, d in unit.CONTINUOUS_STATES:
+        if d not in unit.DECLARED:
+            out.append(Extra(len(out) + n, d, "local", "Float64", f"time derivative of {state}",
+                             derivative_unit(unit.DECLARED[state].unit), derivative_of=state))
+    for name, (description, outputs) in unit.ARRAYS.items():
+        out.append(Extra(len(out) + n, name, "output", "Float64", description, outputs=tuple(outputs)))
+    return out
 
 
 class UnitSlave3(UnitSlave, Fmi3SlaveBase):
@@ -54,18 +88,17 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def __init__(self, **kwargs):
         kwargs.pop("logger", None)  # pythonfmu3's binary passes its C++ logger: not for Python
         super().__init__(**kwargs)
-        unit, n = self.unit, len(self._names)
-        self.vr_time = n + 1
+        unit = self.unit
         self._states = unit.CONTINUOUS_STATES
-        undeclared = [d for _, d in self._states if d not in unit.DECLARED]
-        self._derivative_vr = {d: n + 2 + i for i, d in enumerate(undeclared)}
+        self.extras = extra_variables(self.UNIT)
+        self.vr_time = next(e.vr for e in self.extras if e.name == "time")
+        states = [s for s, _ in self._states]
         #: value reference of an undeclared derivative -> its position in the state vector
-        self._derivative_at = {self._derivative_vr[d]: i for i, (_, d) in enumerate(self._states)
-                               if d in self._derivative_vr}
-        start = n + 2 + len(undeclared)
-        #: value reference -> (array name, the positions of its outputs in y)
-        self._arrays = {start + i: (name, np.array([unit.OUTPUTS.index(o) for o in outs], dtype=np.intp))
-                        for i, (name, (_, outs)) in enumerate(unit.ARRAYS.items())}
+        self._derivative_at = {e.vr: states.index(e.derivative_of) for e in self.extras if e.derivative_of}
+        #: value reference of an array -> the positions of its outputs in y
+        self._arrays = {e.vr: np.array([unit.OUTPUTS.index(o) for o in e.outputs], dtype=np.intp)
+                        for e in self.extras if e.outputs}
+        self._misread: set = set()  #: arrays read as one value (told once)
 
     # ---- logging: FMI 3.0 messages are not printf formats -------------------------------------
     def log(self, msg, status=Fmi3Status.ok, category=None, debug=False):
@@ -83,7 +116,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
         if vr == self.vr_time:
             return self.unit.time
         if vr in self._arrays:
-            _, index = self._arrays[vr]
+            index = self._arrays[vr]
             if self.unit.needs_refresh(index):
                 self.unit.refresh_outputs()
             return self.unit.y[index].tolist()
@@ -92,7 +125,13 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
         return None
 
     def _get_any(self, vr):
-        if vr > len(self._names) and vr not in self._arrays:
+        if vr in self._arrays:  # an array where one value was asked (a host without arrays)
+            if vr not in self._misread:
+                self._misread.add(vr)
+                name, size = self.extras[vr - len(self._names)].name, len(self._arrays[vr])
+                self.log(f"{name} is an array of {size} values: a read of one value gets NaN", Fmi3Status.warning)
+            return math.nan
+        if vr > len(self._names):
             value = self._extra(vr)
             if value is not None:
                 return value
@@ -128,8 +167,9 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def _set_any(self, vrs, values) -> None:
         n = len(self._names)
         for vr in vrs:
-            if vr >= n and vr - n < 2 + len(self._derivative_vr) + len(self._arrays):
-                self._fail(f"set of value reference {vr} refused: it is computed by the FMU")
+            if n <= vr < n + len(self.extras):
+                self._fail(f"set of {self.extras[vr - n].name} (value reference {vr}) refused: "
+                           f"the FMU computes it")
                 return
         super()._set_any(vrs, values)
 
@@ -218,9 +258,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
             SubElement(root, "ModelExchange", dict(common, needsCompletedIntegratorStep="false"))
         SubElement(root, "CoSimulation", dict(common, canHandleVariableCommunicationStepSize="true",
                                               hasEventMode="false"))
-        derivative_units = {d: derivative_unit(self.UNIT.DECLARED[s].unit) for s, d in self._states}
-        units = {v.unit for v in variables if v.unit and v.type == "Real"}
-        units |= {u for d, u in derivative_units.items() if d in self._derivative_vr} | {"s"}
+        units = {v.unit for v in variables if v.unit and v.type == "Real"} | {e.unit for e in self.extras if e.unit}
         _unit_definitions(SubElement(root, "UnitDefinitions"), [_Unit(u) for u in units])
         enums = [v for v in variables if v.type == "Enumeration"]
         if enums:
@@ -235,29 +273,23 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
         start, stop, step = self.DEFAULT_EXPERIMENT
         SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
         mv = SubElement(root, "ModelVariables")
-        vr_of = {v.name: vr for vr, v in enumerate(variables)}
-        vr_of.update(self._derivative_vr)
+        vr_of = {v.name: vr for vr, v in enumerate(variables)} | {e.name: e.vr for e in self.extras}
         derivative_of = {d: vr_of[s] for s, d in self._states}
         for vr, var in enumerate(variables):
             _variable(mv, vr, var, derivative_of.get(var.name))
-        SubElement(mv, "Boolean", dict(
-            name=FAILED_VARIABLE, valueReference=str(len(variables)), causality="local",
-            variability="discrete", initial="calculated",
-            description="true once the FMU refused a value or a step (the reason is logged)"))
-        SubElement(mv, "Float64", dict(name="time", valueReference=str(self.vr_time), causality="independent",
-                                       variability="continuous", unit="s", description="simulation time"))
-        for name, vr in self._derivative_vr.items():
-            state = next(s for s, d in self._states if d == name)
-            SubElement(mv, "Float64", dict(
-                name=name, valueReference=str(vr), causality="local", variability="continuous",
-                initial="calculated", unit=derivative_units[name], derivative=str(vr_of[state]),
-                description=f"time derivative of {state}"))
-        for vr, (name, index) in self._arrays.items():
-            a = SubElement(mv, "Float64", dict(name=name, valueReference=str(vr), causality="output",
-                                               variability="continuous", initial="calculated",
-                                               description=self.UNIT.ARRAYS[name][0]))
-            SubElement(a, "Dimension", dict(start=str(len(index))))
-        _model_structure(SubElement(root, "ModelStructure"), variables, list(self._arrays),
+        for e in self.extras:
+            attrs = dict(name=e.name, valueReference=str(e.vr), description=e.description, causality=e.causality,
+                         variability="discrete" if e.type == "Boolean" else "continuous")
+            if e.causality != "independent":
+                attrs["initial"] = "calculated"
+            if e.unit:
+                attrs["unit"] = e.unit
+            if e.derivative_of:
+                attrs["derivative"] = str(vr_of[e.derivative_of])
+            node = SubElement(mv, e.type, attrs)
+            if e.outputs:
+                SubElement(node, "Dimension", dict(start=str(len(e.outputs))))
+        _model_structure(SubElement(root, "ModelStructure"), variables, [e.vr for e in self.extras if e.outputs],
                          [vr_of[d] for _, d in self._states])
         return root
 
@@ -312,4 +344,4 @@ def _model_structure(node, variables, array_vrs, derivative_vrs) -> None:
         SubElement(node, "InitialUnknown", dict(valueReference=str(vr)))
 
 
-__all__ = ["UnitSlave3", "FMI3_TYPES", "derivative_unit"]
+__all__ = ["UnitSlave3", "Extra", "FMI3_TYPES", "derivative_unit", "extra_variables"]

@@ -3,6 +3,7 @@ declarations, the master on FMI 3.0 Co-Simulation alone and beside FMI 2.0, stat
 the plant as Model Exchange under fmpy's CVode, refused values, and a native host
 (tests/c_host3.c) and ecos."""
 
+import csv
 import ctypes
 import json
 import os
@@ -22,7 +23,7 @@ from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from conftest import have_libtbb, require_libtbb  # noqa: E402
+from conftest import require_libtbb  # noqa: E402
 from flexrobot import cli, plant  # noqa: E402
 from flexrobot.contract import BUILTINS, declaration, unit_class  # noqa: E402
 from flexrobot.fmus.adapter import FAILED_VARIABLE  # noqa: E402
@@ -191,6 +192,9 @@ def test_model_exchange_derivatives_are_the_plants_right_hand_side(fmu3_dir):
         assert list(dx) == plant.state_derivative(0.0, x, u).tolist()  # the same kernel: bitwise
         assert fmu.getFloat64([vr["der(dq_0)"], vr["q_0"]]) == [dx[11], x[1]]
         assert fmu.getFloat64([vr["q"]], 10) == x[:10].tolist()  # the array of the coordinates
+    # a host without arrays reading q as one value gets NaN (and a warning), and the FMU goes on
+    assert np.isnan(fmu.getFloat64([vr["q"]])[0])
+    assert fmu.getBoolean([vr["fmu_failed"]]) == [False]
     fmu.terminate()
     fmu.freeInstance()
 
@@ -343,23 +347,69 @@ def test_native_host_without_the_environment_gets_null_and_a_reason(host3, unzip
             "missing; set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba") in stdout
 
 
-@pytest.mark.skipif(not have_libtbb(), reason="ecospy needs libtbb.so.12 (on Debian: apt-get install libtbb12)")
-def test_ecospy_runs_the_fmi3_plant(fmu3_dir, tmp_path):
+NAMES = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]
+
+
+@pytest.fixture(scope="module")
+def ssp3(fmu3_dir, tmp_path_factory):
+    """paper-ilrci over 0.1 s on the FMI 3.0 FMUs as an SSP (prepared for a Jacobi master), and
+    our master's run of it under Jacobi: (SSP path, our values at t = 0, 1, ... 100 ms)."""
     require_libtbb()
+    from flexrobot.cosim import run_scenario
+
+    folder = tmp_path_factory.mktemp("ssp3")
+    text = (ROOT / "scenarios" / "paper-ilrci.toml").read_text()
+    for mid in MIDS:
+        text = text.replace(f'fmu = "{mid}"', f'fmu = "{_path(fmu3_dir, mid)}"')
+    (folder / "paper3.toml").write_text(text)
+    ssp = folder / "paper3.ssp"
+    assert cli.main(["export", str(folder / "paper3.toml"), "--ssp", str(ssp), "--set", "experiment.stop_time=0.1"]) == 0
+    run_scenario(ssp, {"experiment.algorithm": "jacobi", "output.interval": H, "output.variables": NAMES},
+                 out_dir=folder / "ours", plots=False)
+    with open(folder / "ours" / "results.csv") as f:
+        ours = np.array([[float(r[n]) for n in NAMES] for r in csv.DictReader(f)])
+    assert ours.shape == (101, len(NAMES)) and np.ptp(ours[:, 1]) > 1e-5
+    return ssp, ours
+
+
+def test_ecospy_runs_the_fmi3_ssp_as_our_jacobi_master(ssp3):
+    ssp, ours = ssp3
     script = f"""
-import flexrobot.plant
-from ecospy import EcosSimulation, EcosSimulationStructure
-ss = EcosSimulationStructure()
-ss.add_model("plant", {_path(fmu3_dir, 'FlexibleSpaceRobot')!r})
-ss.add_parameter_set("init", {{"plant::tau_0": 1.0}})
-with EcosSimulation(structure=ss, step_size=1e-3) as sim:
-    sim.init(parameter_set="init")
-    sim.step(100)
-    print("values", sim.get_real("plant::q_0"), sim.get_real("plant::dq_0"))
-    sim.terminate()
+import flexrobot.plant, flexrobot.controllers
+from ecospy import EcosSimulation
+sim = EcosSimulation(step_size=1e-3, ssp_path={str(ssp)!r})
+sim.init(parameter_set="default")
+for _ in range(100):
+    sim.step(1)
+    print("values", *[repr(sim.get_real(n.replace(".", "::"))) for n in {NAMES!r}])
+sim.terminate()
 """
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600,
-                          env=dict(os.environ), cwd=tmp_path)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    values = [float(v) for v in re.search(r"^values (.*)$", proc.stdout, re.M).group(1).split()]
-    assert values == _in_process("FlexibleSpaceRobot", 100, {"tau_0": 1.0}, ["q_0", "dq_0"])
+    theirs = np.array([[float(v) for v in ln.split()[1:]] for ln in proc.stdout.splitlines() if ln.startswith("values")])
+    np.testing.assert_array_equal(theirs, ours[1:])  # after each step: the same numbers
+
+
+def test_ecos_native_host_runs_the_fmi3_ssp(ssp3, tmp_path):
+    """ecos' command-line host, empty environment: its CSV (the values before each step, "%f")
+    equals our master under Jacobi; it reads the arrays q and dq as scalars, which the plant
+    answers with NaN and a warning rather than failing."""
+    import ecospy
+
+    _needs_gcc()
+    ssp, ours = ssp3
+    ecos = tmp_path / "ecos"
+    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)  # pip drops the executable bit
+    os.chmod(ecos, 0o755)
+    env = {k: v for k, v in os.environ.items() if k == "LD_LIBRARY_PATH"}  # where libtbb may be
+    proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.1",
+                           "--parameterSet", "default", "-l", "debug"], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "[plant] Warning q is an array of 10 values: a read of one value gets NaN" in proc.stdout + proc.stderr
+    with open(tmp_path / "paper3.csv") as f:
+        rows = list(csv.DictReader(f, skipinitialspace=True))
+    assert {r["plant::fmu_failed[BOOL]"] for r in rows} == {"0"}
+    theirs = np.array([[float(r[n.replace(".", "::") + "[REAL]"]) for n in NAMES] for r in rows])
+    assert theirs.shape == (100, len(NAMES))
+    np.testing.assert_allclose(theirs, ours[:100], rtol=0, atol=5e-7)
