@@ -17,6 +17,8 @@ BENCH = Path(__file__).resolve().parent.parent / "bench"
     ("bench_cosim.py", ["1. the paper scenario", "the three FMUs add", "2. where a macro step goes",
                         "plant step", "fast exchange", "recording", "3. the master's own overhead",
                         "4. libcosim and our master", "libcosim", "x faster"]),
+    ("bench_fmi3.py", ["1. the paper scenario", "FMI 2.0 FMUs", "FMI 3.0 FMUs", "with the loader",
+                       "pythonfmu3 alone", "3. Model Exchange", "CVode rtol 1e-12"]),
 ])
 def test_bench_script_runs_quick(script, expected):
     name, *options = script.split()

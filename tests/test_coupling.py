@@ -296,9 +296,10 @@ def test_an_fmu_without_a_binary_for_this_platform_is_refused(toys, tmp_path):
 
 
 @pytest.mark.parametrize("xml,reason", [
-    (FMI1, "FMI 1.0 is not supported"), (FMI3, "FMI 3.0 is not supported"),
+    (FMI1, "FMI 1.0 is not supported"),
+    (FMI3, "no binary for x86_64-linux (binaries/x86_64-linux/m.so); it has none (a source-only FMU)"),
     (ME_ONLY, "a Model Exchange FMU (no Co-Simulation interface)"),
-], ids=["fmi1", "fmi3", "model-exchange"])
+], ids=["fmi1", "fmi3-without-binary", "model-exchange"])
 def test_fmus_of_other_kinds_are_refused_with_the_reason(tmp_path, xml, reason):
     path = tmp_path / "other.fmu"
     with zipfile.ZipFile(path, "w") as z:

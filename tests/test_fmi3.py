@@ -12,6 +12,7 @@ import shutil
 import subprocess
 import sys
 import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -252,6 +253,25 @@ def test_refused_values_nonfinite_inputs_and_pythonfmu3_limits(fmu3_dir, tmp_pat
     assert (limits["unsupported"], limits["fatal"], limits["after"], limits["terminate"]) == (3, "fatal", "error", "error")
     assert [3, "fmi3GetFloat32 is not supported by this FMU"] in limits["log"]
     assert [3, "fmi3DoStep refused: the FMU had a fatal error (see the messages before)"] in limits["log"]
+
+
+def test_without_a_c_compiler_the_fmi3_build_makes_plain_fmus_and_says_so_once(tmp_path, monkeypatch, capsys):
+    import pythonfmu3
+
+    from flexrobot.cosim import native
+
+    monkeypatch.setattr(native.shutil, "which", lambda name: None)
+    monkeypatch.delenv("CC", raising=False)
+    assert cli.main(["build", "--fmi", "3", "--out", str(tmp_path)]) == 0
+    assert [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("warning")] == [
+        "warning: no C compiler (gcc or cc, or $CC) found: the FMI 3.0 FMUs run in Python hosts only "
+        "(fmpy, ecospy) and keep pythonfmu3 0.3.4's crashes (docs/other-tools.md)"]
+    shipped = (Path(pythonfmu3.__file__).parent / "resources" / "binaries" / "x86_64-linux"
+               / "libpythonfmu-export.so").read_bytes()
+    for mid in MIDS:
+        with zipfile.ZipFile(tmp_path / f"{mid}.fmu") as z:
+            assert z.read(f"binaries/x86_64-linux/{mid}.so") == shipped
+            assert not [n for n in z.namelist() if "pythonfmu3.so" in n or "flexrobot-native" in n]
 
 
 # ---- native hosts ------------------------------------------------------------------------------
