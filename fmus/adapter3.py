@@ -86,7 +86,6 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     ``time``, the undeclared derivatives, the arrays."""
 
     def __init__(self, **kwargs):
-        kwargs.pop("logger", None)  # pythonfmu3's binary passes its C++ logger: not for Python
         super().__init__(**kwargs)
         unit = self.unit
         self._states = unit.CONTINUOUS_STATES

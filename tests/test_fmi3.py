@@ -216,12 +216,12 @@ def test_model_exchange_under_cvode_follows_the_cosimulation_plant(fmu3_dir, tor
     cs = simulate_fmu(path, fmi_type="CoSimulation", step_size=H, output_interval=0.01, **common)
     assert me["time"][-1] == cs["time"][-1] == 1.0
     error = max(abs(me[n][-1] - cs[n][-1]) for n in names[:3])
-    assert error < 1e-5  # measured: 1.4e-10 rad without torques
+    assert error < 1e-5  # measured (bench/bench_fmi3.py): 1.3e-10 rad without torques
     assert abs(me["delta_11"][-1] - cs["delta_11"][-1]) < 1e-6
     assert np.ptp(me["delta_11"]) > 1e-3  # it vibrates
     if torques is None:
         drift = np.abs(me["E_total"] - me["E_total"][0]).max() / me["E_total"][0]
-        assert drift < 1e-7  # measured 1.0e-8 (CVode's BDF at rtol 1e-12 damps a little)
+        assert drift < 1e-7  # measured 7.0e-9 (CVode's BDF damps a little)
     else:
         assert abs(me["q_0"][-1] - cs["q_0"][0]) > 1e-3  # the torques moved it
 

@@ -25,7 +25,8 @@
  *     a refused initialization ends with fmi3Error (fmu_failed, as in loader.c), derivatives that
  *     cannot be computed are fmi3Discard (the slave's derivatives_buffer);
  *   - fmi3DoStep leaves eventHandlingNeeded and earlyReturn unset, fmi3UpdateDiscreteStates
- *     discreteStatesNeedUpdate (its Python attribute is misspelt) -> set here;
+ *     discreteStatesNeedUpdate and nominalsOfContinuousStatesChanged (it reads them from Python
+ *     under other names than pythonfmu3's Python side gives them) -> set here;
  *   - at exit it releases its interpreter state from an ELF destructor, as pythonfmu does ->
  *     its finalizePythonInterpreter is registered with atexit (see load_pythonfmu in loader.c).
  * In a Python host (fmpy, ecospy) nothing but these and the fast paths differs.
