@@ -12,14 +12,30 @@
    per relative tolerance: wall time, the largest distance of q_0, q_1, q_2 to the plant's
    Co-Simulation (rk6, 1 ms) at 1 s, and the energy's relative drift.
 
-``--quick`` runs 0.2 s of the scenario and few calls, once (tests/test_bench.py).
+4. process exits: --processes fresh processes each running the three FMI 3.0 FMUs (two
+   Co-Simulation lifecycles each, the plant once as Model Exchange) in fmpy and exiting, with
+   the loader and with pythonfmu3's own binary: how many ended abnormally (pythonfmu3 releases
+   its interpreter state from an ELF destructor after the C++ runtime freed it).
+
+5. ecos' command-line host (ecospy's binaries/ecos, a native host) on an SSP of the three FMI 3.0
+   FMUs (paper-ilrci, 0.1 s), with an empty environment (but LD_LIBRARY_PATH, where libtbb may
+   be): its CSV against our master's Jacobi run of the same SSP, and the FMUs' messages. Skipped
+   where ecospy or its libtbb is missing.
+
+``--quick`` runs 0.2 s of the scenario, few calls and one process each, once, and no ecos
+(tests/test_bench.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import ctypes
+import os
+import re
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 import tomllib
@@ -57,16 +73,17 @@ def scenario_costs(fmu2_dir, fmu3_dir, stop_time, repeat):
     return {k: min(v) for k, v in walls.items()}
 
 
-def unzipped(fmu3_dir, dest: Path, raw: bool) -> Path:
-    """The plant FMU extracted; raw: with pythonfmu3's binary where the loader was."""
-    folder = Path(extract(str(fmu3_dir / f"{MID}.fmu"), str(dest)))
+def unzipped(fmu3_dir, mid: str, dest: Path, raw: bool) -> Path:
+    """An FMU extracted; raw: with pythonfmu3's binary where the loader was."""
+    folder = Path(extract(str(fmu3_dir / f"{mid}.fmu"), str(dest)))
     if raw:
         binaries = folder / "binaries" / "x86_64-linux"
-        shutil.copy(binaries / f"{MID}.pythonfmu3.so", binaries / f"{MID}.so")
+        shutil.copy(binaries / f"{mid}.pythonfmu3.so", binaries / f"{mid}.so")
     return folder
 
 
 def instance(folder, kind):
+    folder = folder / MID
     md = read_model_description(str(folder))
     fmu = kind(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=MID, instanceName="bench")
     fmu.instantiate()
@@ -121,9 +138,78 @@ def rhs_costs(folders, n, repeat):
     return out
 
 
+_LIFECYCLES = """
+import sys, fmpy
+import flexrobot.plant, flexrobot.controllers
+for mid in ("FlexibleSpaceRobot", "SlowRLC", "FastLQR"):
+    for _ in range(2):
+        fmpy.simulate_fmu(f"{sys.argv[1]}/{mid}", fmi_type="CoSimulation", stop_time=0.05, step_size=1e-3,
+                          output_interval=1e-3, logger=lambda *a: None)
+fmpy.simulate_fmu(f"{sys.argv[1]}/FlexibleSpaceRobot", fmi_type="ModelExchange", solver="CVode",
+                  stop_time=0.05, output_interval=1e-2)
+print("lifecycles done")
+"""
+
+
+def exits(folders: dict, processes: int) -> dict:
+    """label -> (abnormal exits, the last abnormal one's stderr tail) over fresh processes."""
+    out = {}
+    for label, folder in folders.items():
+        bad, tail = 0, ""
+        for _ in range(processes):
+            proc = subprocess.run([sys.executable, "-c", _LIFECYCLES, str(folder)], capture_output=True,
+                                  text=True, timeout=600)
+            if proc.returncode != 0 or "lifecycles done" not in proc.stdout:
+                bad += 1
+                tail = f"exit status {proc.returncode}: {proc.stderr.strip().splitlines()[-1:]}"
+        out[label] = (bad, tail)
+    return out
+
+
+def ecos_native(fmu3_dir: Path, tmp: Path) -> str:
+    """Section 5: what ecos' command line computes on the FMI 3.0 SSP, against our master."""
+    try:
+        import ecospy
+    except (ImportError, OSError) as exc:  # OSError: ecospy's library needs libtbb.so.12
+        return f"   skipped: ecospy cannot load here ({exc})"
+    from flexrobot import cli
+
+    names = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]
+    text = PAPER.read_text()
+    for mid in ("FlexibleSpaceRobot", "SlowRLC", "FastLQR"):
+        text = text.replace(f'fmu = "{mid}"', f'fmu = "{fmu3_dir / mid}.fmu"')
+    (tmp / "paper3.toml").write_text(text)
+    ssp = tmp / "paper3.ssp"
+    cli.main(["export", str(tmp / "paper3.toml"), "--ssp", str(ssp), "--set", "experiment.stop_time=0.1"])
+    ecos = tmp / "ecos"
+    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)  # pip drops the executable bit
+    os.chmod(ecos, 0o755)
+    env = {k: v for k, v in os.environ.items() if k == "LD_LIBRARY_PATH"}
+    start = time.perf_counter()
+    proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.1",
+                           "--parameterSet", "default", "-l", "debug"], env=env, cwd=tmp, capture_output=True,
+                          text=True, timeout=900)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        return f"   ecos ended with status {proc.returncode}: {(proc.stdout + proc.stderr).strip().splitlines()[-3:]}"
+    with open(tmp / "paper3.csv") as f:
+        rows = list(csv.DictReader(f, skipinitialspace=True))
+    theirs = np.array([[float(r[n.replace(".", "::") + "[REAL]"]) for n in names] for r in rows])
+    run_scenario(ssp, {"experiment.algorithm": "jacobi", "output.interval": 1e-3, "output.variables": names},
+                 out_dir=tmp / "ours", plots=False)
+    with open(tmp / "ours" / "results.csv") as f:
+        ours = np.array([[float(r[n]) for n in names] for r in csv.DictReader(f)])
+    failed = sorted({r["plant::fmu_failed[BOOL]"] for r in rows})
+    messages = sorted(set(re.findall(r"\[(?:plant|slow|fast)\] (.*)", proc.stdout + proc.stderr)))
+    return (f"   {len(rows)} steps in {wall:.1f} s wall; largest difference to our Jacobi master: "
+            f"{np.abs(theirs - ours[:len(theirs)]).max():.1e} (ecos writes 6 decimals); plant fmu_failed: "
+            f"{', '.join(failed)}\n" + "".join(f"   message: {m}\n" for m in messages))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--processes", type=int, default=15)
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     repeat = 1 if args.quick else args.repeat
@@ -136,8 +222,10 @@ def main():
         print(f"1. the paper scenario, {stop_time:g} s at 1 ms, our master (best of {repeat}):")
         for label, per_step in scenario_costs(fmu2_dir, fmu3_dir, stop_time, repeat).items():
             print(f"   {label} FMUs: {per_step * 1e6:7.1f} us per macro step")
-        folders = {"with the loader": unzipped(fmu3_dir, tmp / "loader", False),
-                   "pythonfmu3 alone": unzipped(fmu3_dir, tmp / "raw", True)}
+        folders = {"with the loader": tmp / "loader", "pythonfmu3 alone": tmp / "raw"}
+        for label, folder in folders.items():
+            for mid in ("FlexibleSpaceRobot", "SlowRLC", "FastLQR"):
+                unzipped(fmu3_dir, mid, folder / mid, folder.name == "raw")
         print(f"2. one co-simulation step of the FMI 3.0 plant through fmpy (set 3, doStep, get 20; {n} steps):")
         for label, us in step_costs(folders, n, repeat).items():
             print(f"   {label}: {us:7.1f} us")
@@ -157,6 +245,13 @@ def main():
                   f"Co-Simulation, energy drift {drift:.1e}")
         drift = np.abs(cs["E_total"] - cs["E_total"][0]).max() / cs["E_total"][0]
         print(f"   (the Co-Simulation's own energy drift: {drift:.1e})")
+        processes = 1 if args.quick else args.processes
+        print(f"4. {processes} fresh processes running the three FMI 3.0 FMUs in fmpy, then exiting:")
+        for label, (bad, tail) in exits(folders, processes).items():
+            print(f"   {label}: {bad} of {processes} ended abnormally{' (' + tail + ')' if bad else ''}")
+        print("5. ecos' command-line host (native) on an SSP of the three FMI 3.0 FMUs, 0.1 s:")
+        print("   skipped with --quick (a fresh process compiles the plant's kernels)" if args.quick
+              else ecos_native(fmu3_dir, tmp).rstrip())
 
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ BENCH = Path(__file__).resolve().parent.parent / "bench"
                         "plant step", "fast exchange", "recording", "3. the master's own overhead",
                         "4. libcosim and our master", "libcosim", "x faster"]),
     ("bench_fmi3.py", ["1. the paper scenario", "FMI 2.0 FMUs", "FMI 3.0 FMUs", "with the loader",
-                       "pythonfmu3 alone", "3. Model Exchange", "CVode rtol 1e-12"]),
+                       "pythonfmu3 alone", "3. Model Exchange", "CVode rtol 1e-12", "4. 1 fresh processes",
+                       "ended abnormally", "5. ecos' command-line host"]),
 ])
 def test_bench_script_runs_quick(script, expected):
     name, *options = script.split()

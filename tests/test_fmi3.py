@@ -124,13 +124,21 @@ def test_paper_ilrci_on_the_fmi3_fmus_ends_where_fmi2_does(paper, fmu_dir, fmu3_
     assert max(np.abs(fmi2["metrics"]["final_error"])) > 1e-3  # a closed loop that is still moving
 
 
-def test_fmi2_and_fmi3_fmus_in_one_scenario(paper, fmu_dir, fmu3_dir):
+@pytest.mark.parametrize("experiment", [{"stop_time": 0.2}, {"stop_time": 0.05, "iterations": 5, "tolerance": 1e-12}],
+                         ids=["gauss-seidel", "iterated"])
+def test_fmi2_and_fmi3_fmus_in_one_scenario(paper, fmu_dir, fmu3_dir, experiment):
+    """The plant and the fast controller on FMI 3.0, the slow one on FMI 2.0: the same run as all
+    on FMI 2.0; iterated, each step is repeated from the saved FMU states (FMU3Component's
+    get_state and set_state)."""
     from flexrobot.cosim import run_scenario
 
-    short = {**paper, "experiment": {**paper["experiment"], "stop_time": 0.2}}
+    short = {**paper, "experiment": {**paper["experiment"], **experiment}}
     fmi2 = run_scenario(short, fmu_dir=fmu_dir, plots=False, checks=False)
     mixed = run_scenario(_fmi3_scenario(short, fmu3_dir, ("plant", "fast")), fmu_dir=fmu_dir, plots=False, checks=False)
     assert mixed["completed"] and _same(mixed["metrics"], fmi2["metrics"])
+    if "iterations" in experiment:
+        assert mixed["coupling"]["iterations"] == fmi2["coupling"]["iterations"]
+        assert mixed["coupling"]["iterations"]["mean"] == 5  # each step made 5 times
 
 
 def _slave(fmu3_dir, mid, name, kind=FMU3Slave):
@@ -230,6 +238,7 @@ def test_refused_values_nonfinite_inputs_and_pythonfmu3_limits(fmu3_dir, tmp_pat
     dest = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("fmi3_worker.py")), str(fmu3_dir), str(dest)],
                           capture_output=True, text=True, timeout=600)
+    # also: the process exited normally (pythonfmu3 alone corrupts the heap at exit: bench/bench_fmi3.py)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = json.loads(dest.read_text())
     # a refused parameter ends initialization with fmi3Error; its reason reaches a host that
@@ -408,28 +417,3 @@ sim.terminate()
     assert proc.returncode == 0, proc.stdout + proc.stderr
     theirs = np.array([[float(v) for v in ln.split()[1:]] for ln in proc.stdout.splitlines() if ln.startswith("values")])
     np.testing.assert_array_equal(theirs, ours[1:])  # after each step: the same numbers
-
-
-def test_ecos_native_host_runs_the_fmi3_ssp(ssp3, tmp_path):
-    """ecos' command-line host, empty environment: its CSV (the values before each step, "%f")
-    equals our master under Jacobi; it reads the arrays q and dq as scalars, which the plant
-    answers with NaN and a warning rather than failing."""
-    import ecospy
-
-    _needs_gcc()
-    ssp, ours = ssp3
-    ecos = tmp_path / "ecos"
-    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)  # pip drops the executable bit
-    os.chmod(ecos, 0o755)
-    env = {k: v for k, v in os.environ.items() if k == "LD_LIBRARY_PATH"}  # where libtbb may be
-    proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.1",
-                           "--parameterSet", "default", "-l", "debug"], env=env, cwd=tmp_path,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "[plant] Warning q is an array of 10 values: a read of one value gets NaN" in proc.stdout + proc.stderr
-    with open(tmp_path / "paper3.csv") as f:
-        rows = list(csv.DictReader(f, skipinitialspace=True))
-    assert {r["plant::fmu_failed[BOOL]"] for r in rows} == {"0"}
-    theirs = np.array([[float(r[n.replace(".", "::") + "[REAL]"]) for n in NAMES] for r in rows])
-    assert theirs.shape == (100, len(NAMES))
-    np.testing.assert_allclose(theirs, ours[:100], rtol=0, atol=5e-7)

@@ -97,16 +97,16 @@ class FMU3Component(FMUComponent):
         lib = _HELD.get(self.binary)
         if lib is None:  # the calls of every step with the GIL held (see fmu._hot_functions)
             lib = _HELD[self.binary] = ctypes.PyDLL(str(self.binary))
-        dll = self.fmu.dll
+        # no argument types: called with ready-made ctypes arguments (converting eight arguments
+        # would cost as much as the step of a controller)
         self._raw_set, self._raw_get, self._raw_step = lib["fmi3SetFloat64"], lib["fmi3GetFloat64"], lib["fmi3DoStep"]
-        self._raw_set.restype = self._raw_get.restype = dll.fmi3SetFloat64.restype
-        self._raw_step.argtypes, self._raw_step.restype = dll.fmi3DoStep.argtypes, dll.fmi3DoStep.restype
+        self._raw_set.restype = self._raw_get.restype = self._raw_step.restype = fmi3.fmi3Status
         self._comp = self.fmu.component
         self._ctypes_comp = ctypes.c_void_p(self._comp)
         self._event, self._terminate, self._early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
         self._last = fmi3.fmi3Float64()
         self._step_flags = (byref(self._event), byref(self._terminate), byref(self._early), byref(self._last))
-        self._no_set_prior = True  #: until a saved state may be set again (get_state)
+        self._no_set_prior = fmi3.fmi3True  #: until a saved state may be set again (get_state)
         self._start = dict(start_values)
         if start_values:
             self.set(list(start_values), list(start_values.values()))
@@ -123,7 +123,8 @@ class FMU3Component(FMUComponent):
         self._t = t
         if self._dead:
             self._alive("doStep")
-        status = self._raw_step(self._comp, t, h, self._no_set_prior, *self._step_flags)
+        status = self._raw_step(self._ctypes_comp, ctypes.c_double(t), ctypes.c_double(h), self._no_set_prior,
+                                *self._step_flags)
         if status > 1:
             self._status("doStep", status)
         if self._terminate.value:
@@ -131,7 +132,7 @@ class FMU3Component(FMUComponent):
             raise ComponentError(self.name, t, "doStep: the FMU ended the simulation (terminateSimulation)")
 
     def get_state(self):
-        self._no_set_prior = False  # the steps that follow may be rolled back
+        self._no_set_prior = fmi3.fmi3False  # the steps that follow may be rolled back
         return self._call("getFMUState", self.fmu.getFMUState)
 
     def set_state(self, state) -> None:
