@@ -4,8 +4,10 @@ The same units, declarations and bundled code as the FMI 2.0 build (:mod:`flexro
 each FMU bundles the flexrobot packages under ``resources/flexrobot/`` (the same code hash) and a
 generated entry script ``flexrobot_fmu3_<id>`` (a module name of its own, so that an FMI 2.0 and
 an FMI 3.0 FMU of one unit can share a process). The slave is
-:class:`flexrobot.fmus.adapter3.UnitSlave3`; FlexibleSpaceRobot also has a Model Exchange
-interface. Each FMU then gets the FMI 3.0 native loader (cosim/native/loader3.c) where a C
+:class:`flexrobot.fmus.adapter3.UnitSlave3`, a subclass of the FMI 2.0 slave: so pythonfmu's
+Python files are bundled too (``resources/pythonfmu/``, as an FMI 2.0 FMU has them), beside
+pythonfmu3's, and the FMU needs no more of its Python than numpy, scipy and numba.
+FlexibleSpaceRobot also has a Model Exchange interface. Each FMU then gets the FMI 3.0 native loader (cosim/native/loader3.c) where a C
 compiler is found. ``build-info.json`` records ``"fmi": "3.0"``, so that the FMI 2.0 build never
 takes these files for its own.
 """
@@ -15,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -46,6 +49,7 @@ def build_fmus3(out_dir: Path | str = DEFAULT_OUT3) -> dict[str, Path]:
         from pythonfmu3.builder import FmuBuilder
     except ImportError as exc:
         raise BuildError("building FMI 3.0 FMUs needs pythonfmu3 (pip install pythonfmu3==0.3.4)") from exc
+    import pythonfmu
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -53,6 +57,9 @@ def build_fmus3(out_dir: Path | str = DEFAULT_OUT3) -> dict[str, Path]:
     with tempfile.TemporaryDirectory(prefix="flexrobot_build3_") as tmp:
         tmp = Path(tmp)
         digest = _stage(tmp / "stage")
+        (tmp / "stage" / "pythonfmu").mkdir()
+        for path in Path(pythonfmu.__file__).parent.glob("*.py"):  # what pythonfmu's builder bundles
+            shutil.copy2(path, tmp / "stage" / "pythonfmu")
         for mid, builtin in BUILTINS.items():
             module, cls = builtin.unit.split(":")
             scripts = tmp / f"scripts_{mid}"  # pythonfmu3 bundles the script's folder: one each
@@ -62,7 +69,8 @@ def build_fmus3(out_dir: Path | str = DEFAULT_OUT3) -> dict[str, Path]:
                                              description=builtin.description))
             try:
                 with contextlib.redirect_stdout(io.StringIO()):
-                    path = FmuBuilder.build_FMU(script, dest=out, project_files=[tmp / "stage" / "flexrobot"])
+                    path = FmuBuilder.build_FMU(script, dest=out, project_files=[tmp / "stage" / "flexrobot",
+                                                                                 tmp / "stage" / "pythonfmu"])
             except Exception as exc:  # pythonfmu3 raises bare exceptions
                 raise BuildError(f"building {mid}.fmu (FMI 3.0) failed: {exc}") from exc
             built[mid] = Path(path)

@@ -85,6 +85,8 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     description (as for FMI 2.0). Value references: the declaration order, then ``fmu_failed``,
     ``time``, the undeclared derivatives, the arrays."""
 
+    log_categories = Fmi3SlaveBase.log_categories  # FMI 3.0's statuses (not the FMI 2.0 slave's)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         unit = self.unit

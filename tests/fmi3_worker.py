@@ -89,6 +89,8 @@ def main(fmu_dir, dest):
     out["limits"] = {"unsupported": unsupported, "fatal": fatal, "after": after,
                      "terminate": attempt(fmu.terminate), "log": list(log)}
     fmu.freeInstance()
+    out["pythonfmu"] = sys.modules["pythonfmu"].__file__  # imported by the slave: which copy
+    out["resources"] = [str(Path(d) / "resources") for d in instance.dirs.values()]
     Path(dest).write_text(json.dumps(out))
 
 

@@ -241,6 +241,8 @@ def test_refused_values_nonfinite_inputs_and_pythonfmu3_limits(fmu3_dir, tmp_pat
     # also: the process exited normally (pythonfmu3 alone corrupts the heap at exit: bench/bench_fmi3.py)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = json.loads(dest.read_text())
+    # the slave's pythonfmu (it derives from the FMI 2.0 slave) is the FMU's own copy
+    assert any(out["pythonfmu"].startswith(r) for r in out["resources"]), out["pythonfmu"]
     # a refused parameter ends initialization with fmi3Error; its reason reaches a host that
     # instantiated with logging off
     assert out["refused"]["exit"] == "error"
