@@ -21,6 +21,7 @@ import pytest
 pytest.importorskip("pythonfmu3", reason="the FMI 3.0 build needs pythonfmu3 (pip install pythonfmu3==0.3.4)")
 
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
+from fmpy import fmi3  # noqa: E402
 from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
@@ -208,6 +209,32 @@ def test_model_exchange_derivatives_are_the_plants_right_hand_side(fmu3_dir):
     fmu.freeInstance()
 
 
+def test_the_start_time_and_the_flags_pythonfmu3_leaves_unset(fmu3_dir):
+    """The start time of fmi3EnterInitializationMode reaches the unit (pythonfmu3 drops it); the
+    out-flags of fmi3DoStep and fmi3UpdateDiscreteStates come back set (pythonfmu3 leaves some)."""
+    fmu, vr = _slave(fmu3_dir, "SlowRLC", "start")
+    fmu.setFloat64([vr["qd_amplitude_1"]], [0.2])
+    fmu.enterInitializationMode(startTime=2.5)
+    fmu.exitInitializationMode()
+    qd_1, t = fmu.getFloat64([vr["qd_1"], vr["time"]])
+    assert t == 2.5 and qd_1 == pytest.approx(0.8 + 0.2 * np.sin(2 * np.pi * 2.5 / 10.0), abs=1e-15)
+    flags = [fmi3.fmi3Boolean(True) for _ in range(5)]
+    last = fmi3.fmi3Float64(-1.0)
+    status = fmu.dll.fmi3DoStep(fmu.component, 2.5, H, fmi3.fmi3True, *[ctypes.byref(f) for f in flags[:3]],
+                                ctypes.byref(last))
+    assert (status, [f.value for f in flags[:3]], last.value) == (0, [False] * 3, 2.5 + H)
+    fmu.terminate()
+    fmu.freeInstance()
+    fmu, vr = _slave(fmu3_dir, "FlexibleSpaceRobot", "events", FMU3Model)
+    fmu.enterInitializationMode()
+    next_time = fmi3.fmi3Float64(-1.0)
+    status = fmu.dll.fmi3UpdateDiscreteStates(fmu.component, *[ctypes.byref(f) for f in flags], ctypes.byref(next_time))
+    assert (status, [f.value for f in flags]) == (0, [False] * 5)
+    fmu.exitInitializationMode()
+    fmu.terminate()
+    fmu.freeInstance()
+
+
 @pytest.mark.parametrize("torques", [None, (0.5, 2.0, -1.0)], ids=["free", "torques"])
 def test_model_exchange_under_cvode_follows_the_cosimulation_plant(fmu3_dir, torques):
     """From a deformed start, 1 s: CVode on the Model Exchange interface against the FMU's own
@@ -368,6 +395,9 @@ def test_native_c_host_runs_the_fmi3_fmus(host3, unzipped3):
     assert "log 3 step at t = 0 s failed: flexrobot.contract.errors.StepError: input tau_m2 = nan is not finite" in stdout
 
 
+HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
+
+
 def test_native_host_without_the_environment_gets_null_and_a_reason(host3, unzipped3, tmp_path):
     folder = Path(shutil.copytree(unzipped3["SlowRLC"][0], tmp_path / "SlowRLC"))
     record = folder / "resources" / "flexrobot-native" / "python.txt"
@@ -375,7 +405,19 @@ def test_native_host_without_the_environment_gets_null_and_a_reason(host3, unzip
     stdout, results = _host(host3, [_line(unzipped3, "cs", "SlowRLC", 1, {}, ["tau_0"], folder=folder)])
     assert results == [["SlowRLC", "null"]]
     assert ("log 3 cannot start Python: the Python this FMU was built with (/nonexistent/venv/bin/python3) is "
-            "missing; set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba") in stdout
+            f"missing; {HINT}") in stdout
+
+
+def test_native_host_with_a_module_missing_gets_null_and_a_reason(host3, unzipped3, tmp_path):
+    """pythonfmu3 alone segfaults when the slave module does not import (a module missing from
+    the Python it runs on)."""
+    folder = Path(shutil.copytree(unzipped3["SlowRLC"][0], tmp_path / "SlowRLC"))
+    script = folder / "resources" / "flexrobot_fmu3_SlowRLC.py"
+    script.write_text("import flexrobot_test_missing_module\n" + script.read_text())
+    stdout, results = _host(host3, [_line(unzipped3, "cs", "SlowRLC", 1, {}, ["tau_0"], folder=folder)] * 2)
+    assert results == [["SlowRLC", "null"]] * 2
+    assert re.search(r"^log 3 cannot import the FMU's module flexrobot_fmu3_SlowRLC: ModuleNotFoundError: No module "
+                     rf"named 'flexrobot_test_missing_module'; the FMU runs on Python .+: {HINT}$", stdout, re.M), stdout
 
 
 NAMES = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]
