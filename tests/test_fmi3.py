@@ -6,7 +6,6 @@ the plant as Model Exchange under fmpy's CVode, refused values, and a native hos
 import csv
 import ctypes
 import json
-import os
 import re
 import shutil
 import subprocess
