@@ -300,7 +300,7 @@ class UnitSlave(Fmi2Slave):
                   canGetAndSetFMUstate="true", canSerializeFMUstate="true")
         cs.update({k: str(v).lower() for k, v in model_options.items() if k in cs})
         SubElement(root, "CoSimulation", cs)
-        _unit_definitions(SubElement(root, "UnitDefinitions"), variables)
+        unit_definitions(SubElement(root, "UnitDefinitions"), variables)
         enums = [v for v in variables if v.type == "Enumeration"]
         if enums:
             _type_definitions(SubElement(root, "TypeDefinitions"), enums)
@@ -320,7 +320,7 @@ class UnitSlave(Fmi2Slave):
         return root
 
 
-def _unit_definitions(node, variables) -> None:
+def unit_definitions(node, variables) -> None:
     for unit in sorted({v.unit for v in variables if v.unit and v.type == "Real"}):
         u = SubElement(node, "Unit", dict(name=unit))
         SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()})
@@ -328,7 +328,7 @@ def _unit_definitions(node, variables) -> None:
 
 def _type_definitions(node, enums) -> None:
     for var in enums:
-        simple = SubElement(SubElement(node, "SimpleType", dict(name=_enum_type(var))), "Enumeration")
+        simple = SubElement(SubElement(node, "SimpleType", dict(name=enum_type(var))), "Enumeration")
         for i, item in enumerate(var.items, start=1):
             SubElement(simple, "Item", dict(name=item, value=str(i)))
 
@@ -340,7 +340,7 @@ def _scalar_variable(node, vr: int, var) -> None:
     if var.causality == "output":
         attrs["initial"] = "calculated"
     sv = SubElement(node, "ScalarVariable", attrs)
-    type_attrs = {"declaredType": _enum_type(var)} if var.items else {}
+    type_attrs = {"declaredType": enum_type(var)} if var.items else {}
     if var.causality != "output":
         type_attrs["start"] = xml_value(var.info().start, var.type)
     if var.type == "Real" and var.unit:
@@ -370,6 +370,6 @@ def _text(what) -> str:
     return what() if callable(what) else what
 
 
-def _enum_type(var) -> str:
+def enum_type(var) -> str:
     """The name of an Enumeration variable's type in TypeDefinitions."""
     return f"{var.name}_type"
