@@ -206,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     def overrides(p, what="override a parameter or key, e.g. slow.Qs_ddelta=300 or experiment.stop_time=5"):
         p.add_argument("--set", action="append", metavar="KEY=VALUE", help=what)
 
-    p = command("build", _build, "build the three FMUs")
+    p = command("build", _build, "build an FMU of every registered unit (the plant and the two controllers)")
     p.add_argument("--out", type=Path, help="output folder (default build/fmus, with --fmi 3 build/fmus3)")
     p.add_argument("--fmi", choices=("2", "3"), default="2",
                    help="FMI version: 2 (2.0 Co-Simulation, default) or 3 (3.0 Co-Simulation, and "
