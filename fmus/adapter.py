@@ -85,6 +85,10 @@ class UnitSlave(Fmi2Slave):
 
     UNIT: type[Unit] = Unit
     CODE_HASH: str = ""
+    #: where the entry script imported the code from (None: imported before it), and why not
+    #: from the per-user copy if it could not (flexrobot.fmus.codecache)
+    CODE_FOLDER: Path | None = None
+    CODE_WARNING: str | None = None
     description = ""
     author = "flexrobot"
     license = "MIT"
@@ -119,6 +123,10 @@ class UnitSlave(Fmi2Slave):
                     f"from the code bundled in this FMU (hash {self.CODE_HASH[:12]}, found "
                     f"{found[:12]}): FMUs of different builds, or another flexrobot installed, "
                     f"cannot share one process; rebuild the FMUs from the installed flexrobot")
+            elif self.CODE_WARNING:
+                self.log(self.CODE_WARNING.replace("%", "%%"), Fmi2Status.warning)
+            else:  # a debug message: hosts show it only with logging on
+                self.log(f"code imported from {dirs['plant'].parent.parent}".replace("%", "%%"), Fmi2Status.ok)
 
     # ---- errors ------------------------------------------------------------------------------
     def _fail(self, reason: str) -> None:

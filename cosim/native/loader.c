@@ -316,7 +316,8 @@ typedef struct _object PyObject;  /* used through the C API's functions only: no
 static struct {
     int (*ensure)(void);
     void (*release)(int);
-    PyObject *(*import)(const char *);
+    PyObject *(*modules)(void);
+    PyObject *(*module)(PyObject *, const char *);
     PyObject *(*getattr)(PyObject *, const char *);
     PyObject *(*call)(PyObject *, ...);
     PyObject *(*tuple)(ssize_t);
@@ -360,7 +361,7 @@ typedef struct {
 static void resolve_python_api(void) {
 #define API(field, name) *(void **)&py.field = dlsym(RTLD_DEFAULT, name); if (!py.field) return;
     API(ensure, "PyGILState_Ensure") API(release, "PyGILState_Release")
-    API(import, "PyImport_ImportModule") API(getattr, "PyObject_GetAttrString")
+    API(modules, "PyImport_GetModuleDict") API(module, "PyDict_GetItemString") API(getattr, "PyObject_GetAttrString")
     API(call, "PyObject_CallFunctionObjArgs") API(tuple, "PyTuple_New") API(set_item, "PyTuple_SetItem")
     API(from_vr, "PyLong_FromUnsignedLong") API(from_double, "PyFloat_FromDouble")
     API(is_true, "PyObject_IsTrue") API(memory, "PyMemoryView_FromMemory")
@@ -404,12 +405,12 @@ static void locate(Instance *inst, Key *k, int reading) {
 }
 
 /* flexrobot.fmus.adapter.created_slave(): the flexrobot slave last created on this thread, once
- * (None if there is none, NULL if flexrobot is not there); GIL held. */
+ * (None if there is none, NULL if flexrobot's adapter is not imported); GIL held. The adapter is
+ * never imported from here: the FMU's entry script chooses where its code comes from. */
 static PyObject *created_slave(void) {
-    PyObject *adapter = py.import("flexrobot.fmus.adapter");
+    PyObject *adapter = py.module(py.modules(), "flexrobot.fmus.adapter");  /* borrowed */
     PyObject *take = adapter ? py.getattr(adapter, "created_slave") : NULL;
     PyObject *slave = take ? py.call(take, NULL) : NULL;
-    drop(&adapter);
     drop(&take);
     if (!slave) py.clear();
     return slave;
