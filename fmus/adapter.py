@@ -126,7 +126,7 @@ class UnitSlave(Fmi2Slave):
             elif self.CODE_WARNING:
                 self.log(self.CODE_WARNING.replace("%", "%%"), Fmi2Status.warning)
             else:  # a debug message: hosts show it only with logging on
-                self.log(f"code imported from {dirs['plant'].parent.parent}".replace("%", "%%"), Fmi2Status.ok)
+                self.log(f"flexrobot code imported from {dirs['plant'].parent}".replace("%", "%%"), Fmi2Status.ok)
 
     # ---- errors ------------------------------------------------------------------------------
     def _fail(self, reason: str) -> None:

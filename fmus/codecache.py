@@ -119,8 +119,7 @@ def requirements(resources: Path) -> list[str]:
 
 def missing_module(exc: ImportError, resources: Path) -> str:
     """What a failed import of the FMU's code says: the module, the Python, what to install."""
-    needed = requirements(resources)
-    quoted = " ".join(f'"{r}"' for r in needed)
-    return (f"{exc} in {sys.executable}, the Python that runs this FMU: it needs "
-            f"{', '.join(needed) or 'numpy, scipy and numba'} ({REQUIREMENTS} in the FMU's resources); "
-            f"install them with: {sys.executable} -m pip install {quoted}")
+    needed = requirements(resources) or ["numpy", "scipy", "numba", "platformdirs"]
+    quoted = " ".join(f"'{r}'" for r in needed)  # no double quote: pythonfmu logs the repr
+    return (f"{exc} in {sys.executable}, the Python that runs this FMU: it needs {', '.join(needed)} "
+            f"(resources/{REQUIREMENTS} in the FMU); install them with: {sys.executable} -m pip install {quoted}")

@@ -4,7 +4,8 @@ environment they were built with by themselves (cosim/native).
 
 tests/c_host.c is such a host (dlopen, fmi2Instantiate, set up, initialize, step, terminate,
 free, dlclose, as Simulink, Dymola or fmusim do), compiled here from fmpy's FMI 2.0 headers;
-ecos' command-line host runs an SSP of the three FMUs. The bounded stress run is
+tests/c_careless_host.c one that calls on after a failed instantiation, as ecos does; ecos'
+command-line host runs an SSP of the three FMUs. The bounded stress run is
 bench/stress_lifecycles.py's, with fewer processes.
 """
 
@@ -30,7 +31,6 @@ from flexrobot.contract import BUILTINS as FMU_UNITS, unit_class
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
 H = 1e-3
-HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
 PAPER_STATE = {"q_0": 1.9, "q_1": 0.7, "q_2": 0.5}  # section 4; every other input 0
 
 
@@ -59,6 +59,18 @@ def host(tmp_path_factory):
 def fmus(fmu_dir, tmp_path_factory):
     """model identifier -> (unzipped folder, GUID), shared by the tests' host processes."""
     return stress.extract_fmus(fmu_dir, tmp_path_factory.mktemp("unzipped"))
+
+
+def requirements(folder) -> list[str]:
+    """The requirement lines of an unzipped FMU's resources/requirements.txt."""
+    lines = (ln.split("#")[0].strip() for ln in (Path(folder) / "resources" / "requirements.txt").read_text().splitlines())
+    return [ln for ln in lines if ln]
+
+
+def hint(folder) -> str:
+    """What the loader says to do when it finds no usable Python."""
+    return (f"set FLEXROBOT_PYTHON to the python3 of an environment with {', '.join(requirements(folder))} "
+            f"(this FMU's resources/requirements.txt: python3 -m pip install -r requirements.txt)")
 
 
 def _vr(folder, names):
@@ -99,7 +111,10 @@ def test_five_lifecycles_of_each_fmu_in_one_process(host, fmus):
              "FastLQR": (1, {"tau_ns1": 2.0, "tau_ns2": 1.0}, ["tau_m1", "tau_m2", "tau_nf1", "tau_nf2"])}
     proc, results = run(host, [line(fmus, mid, *case) for _ in range(5) for mid, case in cases.items()])
     assert [r[:2] for r in results] == [[mid, "ok"] for mid in cases] * 5
-    assert not re.search(r"^log \S+ [2-4] ", proc.stdout, re.M), proc.stdout  # no discard, error, fatal
+    assert not re.search(r"^log \S+ [1-4] ", proc.stdout, re.M), proc.stdout  # no warning, discard, error, fatal
+    # the host turned logging on: the debug message of each instantiation says where the code is from
+    assert len(re.findall(r"^log \S+ 0 flexrobot code imported from \S+/code-[0-9a-f]{16}/flexrobot$",
+                          proc.stdout, re.M)) == 15, proc.stdout
     values = {mid: [[float(v) for v in r[2:]] for r in results if r[0] == mid] for mid in cases}
     for mid, case in cases.items():
         assert all(v == values[mid][0] for v in values[mid])  # five lifecycles, one answer
@@ -122,20 +137,24 @@ def test_wrong_resource_location_gives_null_and_a_reason(host, fmus):
                 "(no slavemodule.txt naming the slave module)") in proc.stdout
 
 
-@pytest.fixture
-def moved(fmus, tmp_path):
-    """A copy of SlowRLC as on a machine without the environment it was built with."""
-    folder = Path(shutil.copytree(fmus["SlowRLC"][0], tmp_path / "SlowRLC"))
+def moved_copy(fmus, mid, dest):
+    """A copy of an unzipped FMU as on a machine without the environment it was built with."""
+    folder = Path(shutil.copytree(fmus[mid][0], dest / mid))
     record = folder / "resources" / "flexrobot-native" / "python.txt"
     record.write_text(re.sub(r"(?m)^executable=.*$", "executable=/nonexistent/venv/bin/python3", record.read_text()))
     return folder
+
+
+@pytest.fixture
+def moved(fmus, tmp_path):
+    return moved_copy(fmus, "SlowRLC", tmp_path)
 
 
 def test_missing_environment_gives_null_and_a_reason(host, fmus, moved):
     proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"], folder=moved)])
     assert results == [["SlowRLC", "null"]]
     assert ("log SlowRLC 3 cannot start Python: the Python this FMU was built with "
-            f"(/nonexistent/venv/bin/python3) is missing; {HINT}\n") in proc.stdout
+            f"(/nonexistent/venv/bin/python3) is missing; {hint(moved)}\n") in proc.stdout
 
 
 def test_flexrobot_python_pointing_nowhere_gives_null_and_a_reason(host, fmus):
@@ -153,15 +172,27 @@ def test_flexrobot_python_runs_a_moved_fmu(host, fmus, moved):
     assert float(results[0][2]) == pytest.approx(-140.1, abs=0.05)
 
 
-def test_environment_without_the_packages_gives_null_and_a_reason(host, fmus, tmp_path):
-    bare = tmp_path / "bare"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(bare)], check=True)
-    python = bare / "bin" / "python"
-    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])], env={"FLEXROBOT_PYTHON": str(python)})
+@pytest.fixture(scope="module")
+def bare(tmp_path_factory):
+    """The python of a virtual environment without numpy, scipy or numba."""
+    folder = tmp_path_factory.mktemp("bare") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True)
+    return folder / "bin" / "python"
+
+
+def test_environment_without_the_packages_gives_null_and_what_to_install(host, fmus, bare):
+    folder = fmus["SlowRLC"][0]
+    proc, results = run(host, [line(fmus, "SlowRLC", 1, PAPER_STATE, ["tau_0"])], env={"FLEXROBOT_PYTHON": str(bare)})
     assert results == [["SlowRLC", "null"]]
-    assert re.search(r"""ModuleNotFoundError\("No module named '(numpy|scipy|numba)'"\)""", proc.stdout), proc.stdout
-    assert (f"log SlowRLC 3 the FMU runs on Python {python} (FLEXROBOT_PYTHON={python}): "
-            f"if a module is missing there, {HINT}\n") in proc.stdout
+    needed = requirements(folder)
+    assert {r.partition(">")[0] for r in needed} >= {"numpy", "scipy", "numba", "platformdirs"}
+    # the module, the Python, the packages and versions, and the command that installs them
+    quoted = " ".join(f"'{r}'" for r in needed)
+    assert (f"""ModuleNotFoundError("No module named 'numpy' in {bare}, the Python that runs this FMU: it needs """
+            f"""{', '.join(needed)} (resources/requirements.txt in the FMU); install them with: {bare} -m pip install """
+            f"""{quoted}")""") in proc.stdout, proc.stdout
+    assert (f"log SlowRLC 3 the FMU runs on Python {bare} (FLEXROBOT_PYTHON={bare}): "
+            f"if a module is missing there, {hint(folder)}\n") in proc.stdout
 
 
 @pytest.fixture
@@ -193,13 +224,93 @@ def test_stress_lifecycles_across_fresh_processes_exit_normally(host, fmus):
         "c_host, FLEXROBOT_PYTHON=/nonexistent": {"lifecycles": 6, "processes": 2, "abnormal": 0, "wrong": 0}}
 
 
+STATUS_FUNCTIONS = [
+    "SetDebugLogging", "SetupExperiment", "EnterInitializationMode", "ExitInitializationMode", "SetReal",
+    "SetInteger", "SetBoolean", "SetString", "GetReal", "GetInteger", "GetBoolean", "GetString", "GetFMUstate",
+    "SetFMUstate", "SerializedFMUstateSize", "SerializeFMUstate", "DeSerializeFMUstate", "FreeFMUstate",
+    "GetDirectionalDerivative", "SetRealInputDerivatives", "GetRealOutputDerivatives", "DoStep", "CancelStep",
+    "GetStatus", "GetRealStatus", "GetIntegerStatus", "GetBooleanStatus", "GetStringStatus", "Terminate", "Reset"]
+# every fmi2 function of the FMI 2.0 Co-Simulation API: those answering a status, and the others
+assert len(STATUS_FUNCTIONS) + len(["GetTypesPlatform", "GetVersion", "Instantiate", "FreeInstance"]) == 34
+
+
+@pytest.fixture(scope="module")
+def careless(tmp_path_factory):
+    from flexrobot.cosim.native import fmi_headers
+
+    _needs_gcc()
+    dest = tmp_path_factory.mktemp("careless") / "c_careless_host"
+    subprocess.run(["gcc", "-O1", "-Wall", "-I", str(fmi_headers()), str(ROOT / "tests" / "c_careless_host.c"),
+                    "-o", str(dest), "-ldl"], check=True, capture_output=True, text=True)
+    return dest
+
+
+def careless_run(careless, fmus, mid, folder, env=None):
+    """tests/c_careless_host.c on an unzipped FMU: its exit status, the log messages, and the
+    status of each call by label ("null", "unknown", ...) and function."""
+    binary = folder / "binaries" / "linux64" / f"{mid}.so"
+    proc = subprocess.run([str(careless), str(binary), fmus[mid][1], f"file://{folder}/resources"],
+                          env=env or {}, capture_output=True, text=True, timeout=600)
+    calls = {}
+    for label, function, status in re.findall(r"^(\S+) fmi2(\w+) (\S+)$", proc.stdout, re.M):
+        calls.setdefault(label, []).append((function, status))
+    return proc, re.findall(r"^log (\d) (.*)$", proc.stdout, re.M), calls
+
+
+def every_function_says(status="3"):
+    """What tests/c_careless_host.c's every_function prints when each call answers status."""
+    return [(f, status) for f in STATUS_FUNCTIONS] + [("FreeInstance", "-")]
+
+
+@pytest.mark.parametrize("mid", list(FMU_UNITS))
+def test_a_host_that_ignores_a_failed_start_gets_fmi2Error_from_every_function(careless, fmus, tmp_path, mid):
+    folder = moved_copy(fmus, mid, tmp_path)
+    proc, logs, calls = careless_run(careless, fmus, mid, folder)
+    assert proc.returncode == 0 and proc.stdout.endswith("done\n"), proc.stdout + proc.stderr
+    assert proc.stdout.startswith("platform default version 2.0\n") and "\ninstantiate null\n" in proc.stdout
+    # the reason reaches the host, which instantiated with loggingOn = false
+    assert logs == [("3", "cannot start Python: the Python this FMU was built with (/nonexistent/venv/bin/python3) "
+                          f"is missing; {hint(folder)}")]
+    # on its NULL, and on a pointer it never made: fmi2Error from each, fmi2FreeInstance does nothing
+    for label in ("null", "unknown"):
+        assert calls[label] == every_function_says("3")
+
+
+def test_a_host_that_ignores_a_failed_import_gets_fmi2Error_from_every_function(careless, fmus, bare):
+    proc, logs, calls = careless_run(careless, fmus, "FastLQR", fmus["FastLQR"][0], env={"FLEXROBOT_PYTHON": str(bare)})
+    assert proc.returncode == 0 and proc.stdout.endswith("done\n"), proc.stdout + proc.stderr
+    assert "instantiate null" in proc.stdout
+    assert [status for status, _ in logs] == ["4", "3"]  # pythonfmu's fatal error (the import), and the loader's
+    assert "No module named 'numpy'" in proc.stdout
+    for label in ("null", "unknown"):
+        assert calls[label] == every_function_says("3")
+
+
+def test_null_arguments_are_refused_and_a_freed_instance_is_unknown(careless, fmus):
+    """On an instance that started: each NULL array or result pointer is fmi2Error with a logged
+    reason (and the instance still runs); after fmi2FreeInstance every call is fmi2Error."""
+    proc, logs, calls = careless_run(careless, fmus, "SlowRLC", fmus["SlowRLC"][0])
+    assert proc.returncode == 0 and proc.stdout.endswith("done\n"), proc.stdout + proc.stderr
+    refused = ["SetDebugLogging", "SetReal", "SetInteger", "SetBoolean", "SetString", "GetReal", "GetInteger",
+               "GetBoolean", "GetString", "GetFMUstate", "SetFMUstate", "SerializedFMUstateSize",
+               "SerializeFMUstate", "DeSerializeFMUstate", "FreeFMUstate", "GetStatus", "GetRealStatus",
+               "GetIntegerStatus", "GetBooleanStatus", "GetStringStatus"]
+    # the last: fmi2FreeFMUstate of a NULL state, which FMI 2.0 makes no error
+    assert calls["null-argument"] == [(f, "3") for f in refused] + [("FreeFMUstate", "0")]
+    assert logs == [("3", f"fmi2{f}: an argument that may not be NULL is NULL") for f in refused]
+    assert calls["lifecycle"] == [(f, "0") for f in ("SetupExperiment", "EnterInitializationMode",
+                                                     "ExitInitializationMode", "DoStep", "Terminate")]
+    for label in ("freed", "unknown"):
+        assert calls[label] == every_function_says("3")
+
+
 def _ecos():
     _needs_gcc()
+    require_libtbb()  # first: importing ecospy without it raises OSError
     try:
         import ecospy
     except ImportError:
         pytest.skip("ecospy is not installed")
-    require_libtbb()
     return Path(ecospy.__file__).parent / "binaries" / "ecos"
 
 
@@ -228,6 +339,25 @@ def test_ecos_native_host_runs_the_ssp(fmu_dir, tmp_path):
     assert theirs.shape == (100, 1 + len(names))  # ecos writes t_0 .. t_99: the values before each step
     np.testing.assert_allclose(theirs, ours[:100], rtol=0, atol=5e-7)  # ecos writes "%f"
     assert theirs[0, 3] == pytest.approx(-140.1, abs=0.05)
+
+
+def test_ecos_given_fmus_that_cannot_start_exits_normally_and_logs_why(fmu_dir, tmp_path):
+    """ecos checks no status: on the NULL instances of FMUs that cannot start it runs to its stop
+    time, writes zeros and exits 0 (it took the host down with SIGSEGV before the loader answered
+    a NULL instance with fmi2Error); the reason is in its debug log."""
+    ecos = tmp_path / "ecos"
+    shutil.copy(_ecos(), ecos)
+    os.chmod(ecos, 0o755)
+    ssp = tmp_path / "paper.ssp"
+    subprocess.run([sys.executable, "-m", "flexrobot.cli", "export", str(PAPER), "--ssp", str(ssp),
+                    "--set", "experiment.stop_time=0.01", "--fmu-dir", str(fmu_dir)], check=True, capture_output=True)
+    env = {"FLEXROBOT_PYTHON": "/nonexistent/bin/python3", **{k: os.environ[k] for k in ("LD_LIBRARY_PATH",) if k in os.environ}}
+    proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.01",
+                           "-l", "debug"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for mid in FMU_UNITS:
+        assert re.search(rf"/{mid}\.fmu\] fmi2Error FLEXROBOT_PYTHON=/nonexistent/bin/python3: cannot run it "
+                         r"\(No such file or directory\)", proc.stdout + proc.stderr), proc.stdout + proc.stderr
 
 
 def test_without_a_c_compiler_the_build_makes_plain_fmus_and_says_so_once(tmp_path, monkeypatch, capsys):

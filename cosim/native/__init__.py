@@ -62,7 +62,7 @@ def compile_loader(dest: Path) -> Path:
     if cc is None:
         raise LoaderUnavailable("no C compiler (gcc or cc, or $CC) found")
     cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wno-format-truncation",
-           "-Wl,-z,nodelete", "-I", str(fmi_headers()), str(HERE / "loader.c"), "-o", str(dest), "-ldl"]
+           "-Wl,-z,nodelete", "-I", str(fmi_headers()), str(HERE / "loader.c"), "-o", str(dest), "-ldl", "-pthread"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         first = next((line for line in proc.stderr.splitlines() if "error" in line), proc.stderr.strip())

@@ -28,13 +28,26 @@
  * memoryview), and lets pythonfmu deliver the log messages only when there are some.
  * fmi2DoStep likewise calls the slave's do_step itself. What the slave does and returns is
  * unchanged.
+ *
+ * As the Reference FMUs do, every function answers an instance it did not make (NULL, freed,
+ * foreign) with fmi2Error before reading anything through it (a host that ignores a failed
+ * fmi2Instantiate calls on with its NULL), fmi2FreeInstance ignores one, and NULL arrays or
+ * result pointers are refused with a logged reason. After an fmi2Fatal the instance answers
+ * fmi2Error and is never called again (pythonfmu has freed its slave then).
+ *
+ * And errors and warnings reach the host's logger whatever loggingOn says, debug messages (status
+ * fmi2OK) only when it is on and in a category asked for (fmi2SetDebugLogging), as in the
+ * Reference FMUs: pythonfmu drops every message, errors included, while loggingOn is off, so it
+ * is always told that logging is on, and the messages pass through a filter here (relay).
  */
 #define _GNU_SOURCE
 #include <ctype.h>
 #include <dlfcn.h>
 #include <errno.h>
 #include <limits.h>
+#include <pthread.h>
 #include <spawn.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -47,7 +60,8 @@
 
 extern char **environ;
 
-#define HINT "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
+/* What to do when no usable Python is found: made from the FMU's requirements (make_hint). */
+static char hint[1024];
 
 #define FORWARDED(X) X(SetDebugLogging) X(FreeInstance) X(SetupExperiment) \
     X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal) \
@@ -156,17 +170,17 @@ static int find_python(const char *resources, struct python *py, char *why, size
     parse(text, py);
     if (!py->executable[0] || access(py->executable, X_OK) != 0) {
         snprintf(why, n, "cannot start Python: %s (%s) is missing; %s", py->origin,
-                 py->executable[0] ? py->executable : "not recorded", HINT);
+                 py->executable[0] ? py->executable : "not recorded", hint);
         return -1;
     }
     if (!py->libpython[0]) {
         snprintf(why, n, "cannot start Python: %s (%s) has no shared libpython; %s", py->origin,
-                 py->executable, HINT);
+                 py->executable, hint);
         return -1;
     }
     if (stat(py->libpython, &st) != 0) {
         snprintf(why, n, "cannot start Python: the libpython of %s (%s) is missing; %s", py->origin,
-                 py->libpython, HINT);
+                 py->libpython, hint);
         return -1;
     }
     return 0;
@@ -196,7 +210,7 @@ static int start_python(void *lib, const struct python *py, char *why, size_t n)
     clear(&config);
     if (failed(status)) {
         snprintf(why, n, "Python %s did not start (%s: %s); %s", py->executable,
-                 status.func ? status.func : "?", status.err_msg ? status.err_msg : "exit", HINT);
+                 status.func ? status.func : "?", status.err_msg ? status.err_msg : "exit", hint);
         return -1;
     }
     save_thread();  /* pythonfmu takes the GIL with PyGILState_Ensure on whichever thread calls */
@@ -217,14 +231,14 @@ static int ensure_python(const char *resources, char *why, size_t n) {
         if (strncmp(v, py.version, len) != 0 || (v[len] >= '0' && v[len] <= '9')) {
             snprintf(why, n, "cannot start Python: this process has Python %.*s loaded, %s is Python "
                      "%s; load no libpython before the FMU, or %s", (int)strcspn(v, " "), v, py.origin,
-                     py.version, HINT);
+                     py.version, hint);
             return -1;
         }
         return start_python(RTLD_DEFAULT, &py, why, n);
     }
     void *lib = dlopen(py.libpython, RTLD_NOW | RTLD_GLOBAL);
     if (!lib) {
-        snprintf(why, n, "cannot start Python: %s; %s", dlerror(), HINT);
+        snprintf(why, n, "cannot start Python: %s; %s", dlerror(), hint);
         return -1;
     }
     return start_python(lib, &py, why, n);
@@ -296,6 +310,25 @@ static int resource_folder(const char *uri, char *path, size_t size, char *why, 
     return 0;
 }
 
+/* "set FLEXROBOT_PYTHON to ... with <the requirements in resources/requirements.txt>" */
+static void make_hint(const char *resources) {
+    char path[PATH_MAX + 64], line[256], packages[768] = "";
+    size_t len = 0;
+    snprintf(path, sizeof path, "%s/requirements.txt", resources);
+    FILE *f = fopen(path, "r");
+    while (f && fgets(line, sizeof line, f)) {
+        line[strcspn(line, "# \t\r\n")] = '\0';
+        if (line[0] && len + strlen(line) + 3 < sizeof packages)
+            len += snprintf(packages + len, sizeof packages - len, "%s%s", len ? ", " : "", line);
+    }
+    if (f) fclose(f);
+    if (len)
+        snprintf(hint, sizeof hint, "set FLEXROBOT_PYTHON to the python3 of an environment with %s (this "
+                 "FMU's resources/requirements.txt: python3 -m pip install -r requirements.txt)", packages);
+    else
+        snprintf(hint, sizeof hint, "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba");
+}
+
 static void read_failed_vr(const char *resources) {
     char path[PATH_MAX + 64], text[256] = "", value[32];
     snprintf(path, sizeof path, "%s/flexrobot-native/fmu.txt", resources);
@@ -347,16 +380,21 @@ typedef struct {
 } Key;
 
 /* An instance as the host holds it: pythonfmu's, and the slave's fast path (slave NULL: none),
- * with the end of the last successful step, which pythonfmu keeps for the steps it makes. */
+ * with the end of the last successful step, which pythonfmu keeps for the steps it makes, and
+ * the host's logging: its callbacks, loggingOn and categories (relay). */
 typedef struct {
     fmi2Component real;
     PyObject *slave, *set, *get, *step, *where, *queue;
     Key set_key, get_key;
     fmi2Real last_successful_time;
     int initializing;  /* between fmi2EnterInitializationMode and fmi2ExitInitializationMode */
+    int fatal;  /* pythonfmu answered fmi2Fatal: never called again */
+    fmi2CallbackFunctions host, relay;  /* relay: what pythonfmu logs through (it keeps a pointer) */
+    char *name;
+    fmi2Boolean debug;
+    size_t n_categories;
+    char **categories;
 } Instance;
-
-#define REAL(c) (((Instance *)(c))->real)
 
 static void resolve_python_api(void) {
 #define API(field, name) *(void **)&py.field = dlsym(RTLD_DEFAULT, name); if (!py.field) return;
@@ -506,21 +544,116 @@ static int fast_call(Instance *inst, PyObject *method, Key *k, const fmi2ValueRe
     return done ? 0 : -1;
 }
 
+/* ---- instances, logging ------------------------------------------------------------------- */
+
+/* The instances this library made and has not freed. A host's fmi2Component is looked up here
+ * before anything is read through it. Slots are never freed, so a lookup takes no lock (the
+ * calls of every step pay one or two loads); a mutex orders the instantiations and frees. */
+typedef struct slot { Instance *_Atomic inst; struct slot *next; } Slot;
+static Slot *_Atomic slots;
+static pthread_mutex_t slots_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static Instance *known(fmi2Component c) {
+    if (!c) return NULL;
+    for (Slot *s = atomic_load_explicit(&slots, memory_order_acquire); s; s = s->next)
+        if (atomic_load_explicit(&s->inst, memory_order_acquire) == c) return c;
+    return NULL;
+}
+
+/* A known instance that may still be called (not after an fmi2Fatal). */
+static Instance *usable(fmi2Component c) {
+    Instance *inst = known(c);
+    return inst && !inst->fatal ? inst : NULL;
+}
+
+static int enlist(Instance *inst) {
+    pthread_mutex_lock(&slots_lock);
+    Slot *s = atomic_load(&slots);
+    while (s && atomic_load(&s->inst)) s = s->next;
+    if (!s && (s = calloc(1, sizeof *s))) {
+        s->next = atomic_load(&slots);
+        atomic_store(&slots, s);
+    }
+    if (s) atomic_store(&s->inst, inst);
+    pthread_mutex_unlock(&slots_lock);
+    return s ? 0 : -1;
+}
+
+static void delist(Instance *inst) {
+    pthread_mutex_lock(&slots_lock);
+    for (Slot *s = atomic_load(&slots); s; s = s->next)
+        if (atomic_load(&s->inst) == inst) atomic_store(&s->inst, NULL);
+    pthread_mutex_unlock(&slots_lock);
+}
+
+static const char *category_of(fmi2Status status) {
+    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard", "logStatusError",
+                                  "logStatusFatal", "logAll"};
+    return (unsigned)status < 6 ? names[status] : "logAll";
+}
+
+/* What pythonfmu logs, on to the host: errors and warnings always, debug messages (fmi2OK) when
+ * logging is on, in the categories asked for (all if none). pythonfmu passes every message as the
+ * format, with no arguments (hence its %% escapes): it goes on as it came. */
+static void relay(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                  fmi2String category, fmi2String message, ...) {
+    Instance *inst = env;
+    const char *cat = category && *category ? category : category_of(status);
+    if (!inst->host.logger) return;
+    if (status == fmi2OK || status == fmi2Pending) {
+        int wanted = inst->debug && inst->n_categories == 0;
+        for (size_t i = 0; inst->debug && !wanted && i < inst->n_categories; i++)
+            wanted = strcmp(inst->categories[i], cat) == 0;
+        if (!wanted) return;
+    }
+    inst->host.logger(inst->host.componentEnvironment, name, status, cat, message);
+}
+
+static void set_categories(Instance *inst, size_t n, const fmi2String categories[]) {
+    for (size_t i = 0; i < inst->n_categories; i++) free(inst->categories[i]);
+    free(inst->categories);
+    inst->categories = n ? calloc(n, sizeof *inst->categories) : NULL;
+    inst->n_categories = 0;
+    for (size_t i = 0; inst->categories && i < n; i++)
+        if (categories[i] && (inst->categories[inst->n_categories] = strdup(categories[i]))) inst->n_categories++;
+}
+
+/* A NULL array or result pointer: refused with a reason, as the Reference FMUs do. */
+static fmi2Status refuse(Instance *inst, const char *function) {
+    if (inst->host.logger)
+        inst->host.logger(inst->host.componentEnvironment, inst->name, fmi2Error, "logStatusError",
+                          "%s: an argument that may not be NULL is NULL", function);
+    return fmi2Error;
+}
+
+/* pythonfmu's answer; after an fmi2Fatal the instance is not called again */
+static fmi2Status answered(Instance *inst, fmi2Status status) {
+    if (status == fmi2Fatal) inst->fatal = 1;
+    return status;
+}
+
+/* ---- the FMI functions ---------------------------------------------------------------------- */
+
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
-    Instance *inst = c;
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    if (n && (!vr || !v)) return refuse(inst, "fmi2SetReal");
     if (inst->slave && n && !fast_call(inst, inst->set, &inst->set_key, vr, n, (fmi2Real *)v, 0)) return fmi2OK;
-    return real.SetReal(inst->real, vr, n, v);
+    return answered(inst, real.SetReal(inst->real, vr, n, v));
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    Instance *inst = c;
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    if (n && (!vr || !v)) return refuse(inst, "fmi2GetReal");
     if (inst->slave && n && !fast_call(inst, inst->get, &inst->get_key, vr, n, v, 1)) return fmi2OK;
-    return real.GetReal(inst->real, vr, n, v);
+    return answered(inst, real.GetReal(inst->real, vr, n, v));
 }
 
 /* pythonfmu's fmi2DoStep: do_step(t, h) true is fmi2OK, false fmi2Discard. */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
-    Instance *inst = c;
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
     if (inst->slave) {
         int gil = py.ensure();
         PyObject *at = py.from_double(t), *size = py.from_double(h);
@@ -538,16 +671,38 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
             return ok ? fmi2OK : fmi2Discard;
         }
     }
-    fmi2Status status = real.DoStep(inst->real, t, h, no_prior);
-    real.GetRealStatus(inst->real, fmi2LastSuccessfulTime, &inst->last_successful_time);
+    fmi2Status status = answered(inst, real.DoStep(inst->real, t, h, no_prior));
+    if (status != fmi2Fatal) real.GetRealStatus(inst->real, fmi2LastSuccessfulTime, &inst->last_successful_time);
     return status;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
-    Instance *inst = c;
-    if (kind != fmi2LastSuccessfulTime) return real.GetRealStatus(inst->real, kind, value);
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    if (!value) return refuse(inst, "fmi2GetRealStatus");
+    if (kind != fmi2LastSuccessfulTime) return answered(inst, real.GetRealStatus(inst->real, kind, value));
     *value = inst->last_successful_time;
     return fmi2OK;
+}
+
+/* Free what pythonfmu and this library hold of an instance (no longer known). An instance that
+ * answered fmi2Fatal keeps pythonfmu's part, which would read its freed slave. pythonfmu 0.7.0
+ * deletes an instance's logger before the instance, whose destructor then sends the messages
+ * still queued (logged in the slave's __init__, with no call since) through the deleted logger:
+ * a segfault. Any call drains the queue; reading no values has no effect. */
+static void release(Instance *inst) {
+    if (inst->slave) {
+        int gil = py.ensure();
+        detach(inst);
+        py.release(gil);
+    }
+    if (inst->real && !inst->fatal) {
+        real.GetReal(inst->real, NULL, 0, NULL);
+        real.FreeInstance(inst->real);
+    }
+    set_categories(inst, 0, NULL);
+    free(inst->name);
+    free(inst);
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
@@ -555,6 +710,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               fmi2Boolean loggingOn) {
     char resources[PATH_MAX], uri[PATH_MAX + 8], why[sizeof failure];
 
+    if (!functions || !name || !guid) {  /* pythonfmu would read through them */
+        report(functions, name, "fmi2Instantiate: the instance name, GUID and callback functions may not be NULL");
+        return NULL;
+    }
     if (resource_folder(location, resources, sizeof resources, why, sizeof why)) {
         report(functions, name, why);
         return NULL;
@@ -562,6 +721,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     /* Each FMU in a process has its own copy of this library, with its own statics: stderr's
      * lock is the one recursive lock they all share, so only one of them starts Python. */
     flockfile(stderr);
+    make_hint(resources);
     if (!real.Instantiate && !failure[0] &&
         (ensure_python(resources, why, sizeof why) || load_pythonfmu(why, sizeof why)))
         snprintf(failure, sizeof failure, "%s", why);
@@ -570,23 +730,29 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         report(functions, name, failure);
         return NULL;
     }
+    Instance *inst = calloc(1, sizeof *inst);
+    if (!inst || !(inst->name = strdup(name))) {
+        free(inst);
+        report(functions, name, "out of memory");
+        return NULL;
+    }
+    inst->host = *functions;
+    inst->relay = *functions;
+    inst->relay.logger = relay;
+    inst->relay.componentEnvironment = inst;
+    inst->debug = loggingOn;
     if (!py.clear) resolve_python_api();  /* Python runs now */
     read_failed_vr(resources);
     snprintf(uri, sizeof uri, "file://%s", resources);  /* pythonfmu decodes no escape but %20 */
     if (py.clear) forget_created();
-    fmi2Component c = real.Instantiate(name, type, guid, uri, functions, visible, loggingOn);
+    /* logging on for pythonfmu: relay filters */
+    fmi2Component c = real.Instantiate(name, type, guid, uri, &inst->relay, visible, fmi2True);
     if (!c) {
         if (started[0]) {
-            snprintf(why, sizeof why, "the FMU runs on Python %s: if a module is missing there, %s", started, HINT);
+            snprintf(why, sizeof why, "the FMU runs on Python %s: if a module is missing there, %s", started, hint);
             report(functions, name, why);
         }
-        return NULL;
-    }
-    Instance *inst = calloc(1, sizeof *inst);
-    if (!inst) {
-        real.GetReal(c, NULL, 0, NULL);
-        real.FreeInstance(c);
-        report(functions, name, "out of memory");
+        release(inst);
         return NULL;
     }
     inst->real = c;
@@ -596,35 +762,43 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         attach(inst);
         py.release(gil);
     }
+    if (enlist(inst)) {
+        release(inst);
+        report(functions, name, "out of memory");
+        return NULL;
+    }
     return inst;
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
-/* pythonfmu 0.7.0 deletes an instance's logger before the instance, whose destructor then sends
- * the messages still queued (logged in the slave's __init__, with no call since) through the
- * deleted logger: a segfault. Any call drains the queue; reading no values has no effect. */
+/* An instance this library does not know (NULL, freed, foreign) is left alone. */
 void fmi2FreeInstance(fmi2Component c) {
-    Instance *inst = c;
+    Instance *inst = known(c);
     if (!inst) return;
-    if (inst->slave) {
-        int gil = py.ensure();
-        detach(inst);
-        py.release(gil);
-    }
-    real.GetReal(inst->real, NULL, 0, NULL);
-    real.FreeInstance(inst->real);
-    free(inst);
+    delist(inst);
+    release(inst);
+}
+
+/* The host's loggingOn and categories are kept here (relay); pythonfmu keeps logging all. */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    if (n && !categories) return refuse(inst, "fmi2SetDebugLogging");
+    inst->debug = on;
+    set_categories(inst, on ? n : 0, categories);
+    return fmi2OK;
 }
 
 /* pythonfmu's reset creates a new slave: the fast path follows it. */
 fmi2Status fmi2Reset(fmi2Component c) {
-    Instance *inst = c;
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
     inst->initializing = 0;
     if (py.clear) forget_created();
-    fmi2Status status = real.Reset(inst->real);
-    if (py.clear) {
+    fmi2Status status = answered(inst, real.Reset(inst->real));
+    if (py.clear && status != fmi2Fatal) {
         int gil = py.ensure();
         detach(inst);
         attach(inst);
@@ -634,50 +808,69 @@ fmi2Status fmi2Reset(fmi2Component c) {
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    ((Instance *)c)->initializing = 1;
-    return real.EnterInitializationMode(REAL(c));
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    inst->initializing = 1;
+    return answered(inst, real.EnterInitializationMode(inst->real));
 }
 
 /* A refused parameter (logged by the slave) ends initialization with fmi2Error, so that every
  * host reports it at once instead of running on to a Discard at the first step. */
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    ((Instance *)c)->initializing = 0;
-    fmi2Status status = real.ExitInitializationMode(REAL(c));
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    inst->initializing = 0;
+    fmi2Status status = answered(inst, real.ExitInitializationMode(inst->real));
     fmi2ValueReference vr = (fmi2ValueReference)failed_vr;
     fmi2Boolean failed = fmi2False;
-    if (status <= fmi2Warning && failed_vr >= 0 && real.GetBoolean(REAL(c), &vr, 1, &failed) == fmi2OK && failed)
+    if (status <= fmi2Warning && failed_vr >= 0 && real.GetBoolean(inst->real, &vr, 1, &failed) == fmi2OK && failed)
         return fmi2Error;
     return status;
 }
 
-/* every other call: pythonfmu's, on its instance (REAL(c), the first argument) */
-#define FORWARD(name, params, args) \
-    fmi2Status fmi2##name params { return real.name args; }
-FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (REAL(c), on, n, cat))
+/* FMI 2.0: freeing no state is no error */
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    Instance *inst = usable(c);
+    if (!inst) return fmi2Error;
+    if (!s) return refuse(inst, "fmi2FreeFMUstate");
+    return *s ? answered(inst, real.FreeFMUstate(inst->real, s)) : fmi2OK;
+}
+
+/* every other call: pythonfmu's, on its instance, unless an argument that pythonfmu would read
+ * through is NULL (refused) */
+#define FORWARD(name, params, refused, args) \
+    fmi2Status fmi2##name params { \
+        Instance *inst = usable(c); \
+        if (!inst) return fmi2Error; \
+        if (refused) return refuse(inst, "fmi2" #name); \
+        return answered(inst, real.name args); \
+    }
+#define ARRAYS (n && (!vr || !v))
 FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
-                          fmi2Boolean stop_defined, fmi2Real stop), (REAL(c), tol_defined, tol, start, stop_defined, stop))
-FORWARD(Terminate, (fmi2Component c), (REAL(c)))
-FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (REAL(c), vr, n, v))
-FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (REAL(c), vr, n, v))
-FORWARD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (REAL(c), vr, n, v))
-FORWARD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (REAL(c), vr, n, v))
-FORWARD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (REAL(c), vr, n, v))
-FORWARD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (REAL(c), vr, n, v))
-FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
-FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (REAL(c), s))
-FORWARD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
-FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (REAL(c), s, size))
-FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (REAL(c), s, b, size))
-FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (REAL(c), b, size, s))
+                          fmi2Boolean stop_defined, fmi2Real stop), 0, (inst->real, tol_defined, tol, start, stop_defined, stop))
+FORWARD(Terminate, (fmi2Component c), 0, (inst->real))
+FORWARD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), ARRAYS, (inst->real, vr, n, v))
+FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), !s, (inst->real, s))
+FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), !s, (inst->real, s))
+FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), !s || !size, (inst->real, s, size))
+FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), !s || (size && !b),
+        (inst->real, s, b, size))
+FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), !s || (size && !b),
+        (inst->real, b, size, s))
 FORWARD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                    const fmi2ValueReference z[], size_t nz, const fmi2Real du[], fmi2Real dz[]),
-        (REAL(c), u, nu, z, nz, du, dz))
+        0, (inst->real, u, nu, z, nz, du, dz))
 FORWARD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                  const fmi2Integer order[], const fmi2Real v[]), (REAL(c), vr, n, order, v))
+                                  const fmi2Integer order[], const fmi2Real v[]), 0, (inst->real, vr, n, order, v))
 FORWARD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                   const fmi2Integer order[], fmi2Real v[]), (REAL(c), vr, n, order, v))
-FORWARD(CancelStep, (fmi2Component c), (REAL(c)))
-FORWARD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (REAL(c), k, v))
-FORWARD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (REAL(c), k, v))
-FORWARD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (REAL(c), k, v))
-FORWARD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (REAL(c), k, v))
+                                   const fmi2Integer order[], fmi2Real v[]), 0, (inst->real, vr, n, order, v))
+FORWARD(CancelStep, (fmi2Component c), 0, (inst->real))
+FORWARD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), !v, (inst->real, k, v))
+FORWARD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), !v, (inst->real, k, v))
+FORWARD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), !v, (inst->real, k, v))
+FORWARD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), !v, (inst->real, k, v))
