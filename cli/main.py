@@ -47,7 +47,7 @@ def _tell(message: str) -> None:
 def _build(args) -> int:
     from ..cosim.build import build_fmus
 
-    for path in build_fmus(args.out).values():
+    for path in build_fmus(args.out, notify=_tell).values():
         print(f"built {path}")
     return 0
 

@@ -1,9 +1,11 @@
 """``flexrobot build``: the three FMUs from the installed flexrobot packages, with pythonfmu.
 
 Each FMU bundles ``flexrobot.contract``, ``flexrobot.plant``, ``flexrobot.controllers`` and
-``flexrobot.fmus`` under
-``resources/flexrobot/`` (byte-identical in the three FMUs of one build, checked at run time by
-a code hash) and a generated entry script with a unique module name ``flexrobot_fmu_<id>``.
+``flexrobot.fmus`` under ``resources/flexrobot/`` (byte-identical in the three FMUs of one build,
+checked at run time by a code hash), a generated entry script with a unique module name
+``flexrobot_fmu_<id>``, which imports that code from a per-user copy (fmus/codecache.py), the
+numba kernels compiled here (``resources/flexrobot-kernels/``, see :func:`compile_kernels`) and
+``resources/requirements.txt``, the Python packages the code needs (:func:`requirements`).
 ``build-info.json`` beside the FMUs records the code hash, so that stale FMUs are rebuilt.
 Each FMU then gets the native loader (cosim/native), where a C compiler is found.
 """
@@ -19,6 +21,7 @@ import re
 import shutil
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -76,7 +79,7 @@ class {mid}(UnitSlave):
 '''
 
 
-def compile_kernels() -> dict[str, Path]:
+def compile_kernels(notify=None) -> dict[str, Path]:
     """Compile the built-in units' numba kernels in this process, or load them from numba's
     on-disk cache, by what an FMU's first steps run (initialization, two steps, the lazy
     outputs); return the cache files that now hold them: the path of their folder's
@@ -86,15 +89,22 @@ def compile_kernels() -> dict[str, Path]:
     FMUs compiles nothing that a run would not. Shipped in the FMUs, they spare the first start
     on a machine of the same kind (numba version, Python version, CPU) its compilation; numba
     ignores them anywhere else (its cache index is keyed on all three) and compiles there once.
-    Found through numba's cache objects; a numba without them ships none."""
+    Found through numba's cache objects; a numba without them ships none. ``notify(message)``
+    hears of a compilation that takes more than a second."""
     from numba.core.dispatcher import Dispatcher
 
-    for mid in BUILTINS:
-        unit = unit_class(mid)()
-        unit.initialize(0.0)
-        for k in range(2):
-            unit.do_step(k * 1e-3, 1e-3)
-        unit.refresh_outputs()
+    timer = threading.Timer(1.0, notify, ["compiling the kernels the FMUs ship (once per version of the code) ..."])
+    if notify:
+        timer.start()
+    try:
+        for mid in BUILTINS:
+            unit = unit_class(mid)()
+            unit.initialize(0.0)
+            for k in range(2):
+                unit.do_step(k * 1e-3, 1e-3)
+            unit.refresh_outputs()
+    finally:
+        timer.cancel()
     files = {}
     for modname, module in list(sys.modules.items()):
         name = modname.split(".")[1] if modname.startswith("flexrobot.") else None
@@ -156,8 +166,9 @@ def requirements(code: Path) -> str:
             + "".join(f"{line}\n" for line in sorted(set(lines), key=str.lower)))
 
 
-def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
-    """Build FlexibleSpaceRobot.fmu, SlowRLC.fmu and FastLQR.fmu into out_dir."""
+def build_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Path]:
+    """Build FlexibleSpaceRobot.fmu, SlowRLC.fmu and FastLQR.fmu into out_dir (``notify``: see
+    compile_kernels)."""
     from pythonfmu.builder import FmuBuilder
 
     out = Path(out_dir)
@@ -165,7 +176,7 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
     built = {}
     with tempfile.TemporaryDirectory(prefix="flexrobot_build_") as tmp:
         tmp = Path(tmp)
-        digest = _stage(tmp / "stage", compile_kernels())
+        digest = _stage(tmp / "stage", compile_kernels(notify))
         (tmp / "stage" / REQUIREMENTS).write_text(requirements(tmp / "stage" / "flexrobot"))
         scripts = tmp / "scripts"
         scripts.mkdir()
@@ -208,7 +219,7 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT, notify=None) -> dict[str, Pat
     if notify:
         notify(f"building the FMUs in {out} (missing, or built from other code) ...")
     start = time.perf_counter()
-    built = build_fmus(out)
+    built = build_fmus(out, notify)
     if notify:
         notify(f"built {len(built)} FMUs in {time.perf_counter() - start:.1f} s")
     return built

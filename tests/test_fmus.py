@@ -1,9 +1,16 @@
 """The three FMUs as black boxes: model descriptions, validation, fresh-process runs, state,
-robustness, other hosts, and the closed loop against the direct engine."""
+robustness, other hosts, the closed loop against the direct engine, and what a host meets
+around the run: the time a start takes, the messages of a refused value or a missing module,
+and another machine."""
 
+import json
+import os
+import shutil
 import subprocess
 import sys
+import time
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +21,7 @@ from flexrobot.cosim.paper import closed_loop
 from conftest import WORKER, require_libtbb
 from flexrobot.contract import BUILTINS, declaration
 from flexrobot.fmus.adapter import FAILED_VARIABLE
+from flexrobot.fmus.codecache import cache_root
 
 MIDS = list(BUILTINS)
 
@@ -59,9 +67,11 @@ def test_fmus_bundle_identical_code_under_the_flexrobot_namespace(fmu_dir):
     assert not any(n.startswith("resources/plant") for n in first)
 
 
-def test_closed_loop_through_fmus_equals_direct_engine(run_worker):
+def test_closed_loop_through_fmus_equals_direct_engine(run_worker, fmu_dir):
     out = run_worker("closed_loop")
-    assert "flexrobot_fmu_" in out["bundled_from"]  # the FMUs ran their own copy
+    # the FMUs ran their own copy, from the per-user copy of it (fmus/codecache.py)
+    digest = json.loads((fmu_dir / "build-info.json").read_text())["code_hash"]
+    assert Path(out["bundled_from"]) == cache_root() / f"code-{digest[:16]}" / "flexrobot" / "plant" / "__init__.py"
     for algorithm, key in (("gauss-seidel", "gs"), ("jacobi", "jacobi")):
         fmu = out[key]
         assert fmu["completed"], fmu["reason"]
@@ -168,3 +178,130 @@ def test_cli_build_and_check(tmp_path):
     proc = subprocess.run(cli + ["check", str(bad)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == f"error: {bad}: not a valid FMU (File is not a zip file)\n"
+
+
+# ---- around the run: starts, messages, another machine ------------------------------------------
+
+def fresh(code: str, cwd: Path, python=sys.executable, **env) -> subprocess.CompletedProcess:
+    """A fresh Python process running code; fmpy's default logger prints to its stdout."""
+    return subprocess.run([str(python), "-c", code], cwd=cwd, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, **env})
+
+
+def simulate(fmu: Path, **kwargs) -> str:
+    """The code of a `python -c` that simulates fmu with fmpy for 0.05 s and prints what it raised."""
+    return ("import fmpy\ntry:\n"
+            f"    fmpy.simulate_fmu({str(fmu)!r}, stop_time=0.05{''.join(f', {k}={v!r}' for k, v in kwargs.items())})\n"
+            "except Exception as exc:\n    print('raised', type(exc).__name__, exc)\n")
+
+
+def requirements(fmu: Path) -> list[str]:
+    with zipfile.ZipFile(fmu) as z:
+        lines = (ln.split("#")[0].strip() for ln in z.read("resources/requirements.txt").decode().splitlines())
+    return [ln for ln in lines if ln]
+
+
+def copied(fmu: Path, folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    return Path(shutil.copy(fmu, folder))
+
+
+@pytest.mark.parametrize("mid", MIDS)
+def test_a_later_start_of_a_new_copy_in_a_fresh_process_takes_at_most_3_s(fmu_dir, tmp_path, mid):
+    """The issue's check: each FMU copied to a new folder, in a fresh `python -c` process after one
+    earlier run, is instantiated, initialized and run for 0.05 s within 3 s (before, 12-15 s:
+    every process compiled the kernels anew in the folder the host unpacked the FMU into)."""
+    def start(name):
+        copy = copied(fmu_dir / f"{mid}.fmu", tmp_path / name)
+        t0 = time.perf_counter()
+        proc = fresh(simulate(copy), tmp_path)
+        assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
+        return time.perf_counter() - t0
+
+    start("first")
+    assert min(start("later"), start("again")) <= 3.0  # the better of two: a busy machine adds noise
+
+
+@pytest.mark.parametrize("debug_logging", [False, True])
+def test_fmpy_prints_why_a_value_is_refused_with_or_without_debug_logging(fmu_dir, tmp_path, debug_logging):
+    """Errors reach the host's logger whatever loggingOn says (fmpy's default: off), debug
+    messages only when it is on."""
+    proc = fresh(simulate(fmu_dir / "FlexibleSpaceRobot.fmu", start_values={"k_b": -500}, debug_logging=debug_logging),
+                 tmp_path)
+    lines = proc.stdout.splitlines()
+    assert ("[ERROR] initialization failed: flexrobot.contract.errors.ParameterError: k_b = -500.0 must be a "
+            "finite positive number") in lines, proc.stdout
+    assert lines[-1] == "raised FMICallException fmi2ExitInitializationMode failed with status 3 (error)."
+    assert any(ln.startswith("[OK] flexrobot code imported from ") for ln in lines) == debug_logging
+
+
+def test_a_missing_module_names_the_packages_and_the_command_that_installs_them(fmu_dir, tmp_path):
+    fmu = fmu_dir / "FastLQR.fmu"
+    hide_numba = ("import sys\nclass NoNumba:\n    def find_spec(self, name, path=None, target=None):\n"
+                  "        if name.partition('.')[0] == 'numba':\n"
+                  "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+                  "sys.meta_path.insert(0, NoNumba())\n")
+    proc = fresh(hide_numba + simulate(fmu), tmp_path)
+    needed = requirements(fmu)
+    assert {r.partition(">")[0] for r in needed} >= {"numpy", "scipy", "numba", "platformdirs"}
+    assert (f"No module named 'numba' in {sys.executable}, the Python that runs this FMU: it needs "
+            f"{', '.join(needed)} (resources/requirements.txt in the FMU); install them with: {sys.executable} "
+            f"-m pip install {' '.join(repr(r) for r in needed)}") in proc.stdout, proc.stdout
+    assert proc.stdout.splitlines()[-1] == "raised Exception Failed to instantiate model"
+
+
+def test_a_cache_folder_that_cannot_be_written_is_a_warning_and_the_fmu_starts(fmu_dir, tmp_path):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    code = ("from fmpy import extract, read_model_description\nfrom fmpy.fmi2 import FMU2Slave\n"
+            f"path = {str(fmu_dir / 'SlowRLC.fmu')!r}\n"
+            "fmu = FMU2Slave(guid=read_model_description(path).guid, unzipDirectory=extract(path), "
+            "modelIdentifier='SlowRLC', instanceName='slow')\n"
+            "fmu.instantiate()\nfmu.freeInstance()\nprint('freed')\n")
+    proc = fresh(code, tmp_path, FLEXROBOT_CACHE_DIR=str(blocked / "cache"))
+    assert proc.returncode == 0 and proc.stdout.endswith("freed\n"), proc.stdout + proc.stderr
+    assert (f"[WARNING] no per-user copy of the FMU's code (NotADirectoryError: [Errno 20] Not a directory: "
+            f"'{blocked / 'cache'}'): its kernels are compiled again in every process; set FLEXROBOT_CACHE_DIR to "
+            f"a folder this user can write") in proc.stdout.splitlines(), proc.stdout
+
+
+#: the set-up docs/other-tools.md gives for a Python that has none of the FMUs' packages
+SETUP = "unzip -p FlexibleSpaceRobot.fmu resources/requirements.txt > requirements.txt && python -m pip install -r requirements.txt"
+
+
+def test_on_another_machine_the_documented_setup_makes_the_fmus_run_and_start_fast(fmu_dir, tmp_path):
+    """A new virtual environment with fmpy only and a copy of the FMUs in another folder: the FMUs
+    say what to install, the documented one line installs it, and then each FMU runs, its first
+    start without compiling (the kernels it ships) and its second within the 3 s of a later start.
+    About a minute, most of it pip (from its cache)."""
+    if shutil.which("unzip") is None:
+        pytest.skip("unzip not found: the documented set-up uses it")
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True, timeout=300)
+    python = venv / "bin" / "python"
+    pip_env = {"PATH": f"{venv / 'bin'}{os.pathsep}{os.environ['PATH']}", "PIP_NO_COMPILE": "1", "VIRTUAL_ENV": str(venv)}
+    proc = subprocess.run([str(python), "-m", "pip", "install", "fmpy"], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, **pip_env})
+    assert proc.returncode == 0, proc.stderr
+    machine = tmp_path / "machine"  # the FMUs in another folder, and that machine's user cache
+    for mid in MIDS:
+        copied(fmu_dir / f"{mid}.fmu", machine / "fmus" / mid)
+    shutil.copy(fmu_dir / "FlexibleSpaceRobot.fmu", machine / "fmus")
+    cache = {"FLEXROBOT_CACHE_DIR": str(machine / "cache")}
+
+    proc = fresh(simulate(machine / "fmus" / "SlowRLC" / "SlowRLC.fmu"), tmp_path, python, **cache)
+    assert f"in {python}, the Python that runs this FMU: it needs " in proc.stdout, proc.stdout
+    assert f"install them with: {python} -m pip install " in proc.stdout
+
+    proc = subprocess.run(SETUP, shell=True, cwd=machine / "fmus", capture_output=True, text=True, timeout=600,
+                          env={**os.environ, **pip_env})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for mid in MIDS:
+        fmu = machine / "fmus" / mid / f"{mid}.fmu"
+        proc = fresh(simulate(fmu), tmp_path, python, NUMBA_DEBUG_CACHE="1", **cache)
+        assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
+        assert "[cache] data saved" not in proc.stdout  # nothing compiled: the shipped kernels serve
+        t0 = time.perf_counter()
+        proc = fresh(simulate(copied(fmu, machine / "again" / mid)), tmp_path, python, **cache)
+        assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
+        assert time.perf_counter() - t0 <= 3.0
