@@ -90,10 +90,10 @@ def compile_kernels(notify=None) -> dict[str, Path]:
     on a machine of the same kind (numba version, Python version, CPU) its compilation; numba
     ignores them anywhere else (its cache index is keyed on all three) and compiles there once.
     Found through numba's cache objects; a numba without them ships none. ``notify(message)``
-    hears of a compilation that takes more than a second."""
+    hears of a compilation (taking more than 5 s: loading them takes less)."""
     from numba.core.dispatcher import Dispatcher
 
-    timer = threading.Timer(1.0, notify, ["compiling the kernels the FMUs ship (once per version of the code) ..."])
+    timer = threading.Timer(5.0, notify, ["compiling the kernels the FMUs ship (once per version of the code) ..."])
     if notify:
         timer.start()
     try:
