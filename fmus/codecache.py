@@ -79,13 +79,16 @@ def cached_copy(resources: Path, code_hash: str) -> Path:
 
 
 def _prune(root: Path, keep: Path) -> None:
-    """Remove the copies not used for _UNUSED seconds (a copy in use is touched at its start)."""
-    for old in root.glob("code-*"):
+    """Remove the copies not used for _UNUSED seconds (a copy in use is touched at its start),
+    and what a process that died while copying left (a day old)."""
+    now = time.time()
+    for old in (*root.glob("code-*"), *root.glob(".incoming-*")):
         try:
-            if old != keep and time.time() - (old / _USED).stat().st_mtime > _UNUSED:
-                shutil.rmtree(old, ignore_errors=True)
+            stamp = (old / _USED).stat().st_mtime if old.name.startswith("code-") else old.stat().st_mtime
         except OSError:
-            pass
+            continue
+        if old != keep and now - stamp > (_UNUSED if old.name.startswith("code-") else 86400):
+            shutil.rmtree(old, ignore_errors=True)
 
 
 def use_cached_copy(resources: Path, code_hash: str) -> tuple[Path | None, str | None]:

@@ -305,3 +305,49 @@ def test_on_another_machine_the_documented_setup_makes_the_fmus_run_and_start_fa
         proc = fresh(simulate(copied(fmu, machine / "again" / mid)), tmp_path, python, **cache)
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
         assert time.perf_counter() - t0 <= 3.0
+
+
+def _unzipped(fmu: Path, dest: Path) -> tuple[Path, str]:
+    """The resources folder of fmu unzipped into dest, and the code hash of its entry script."""
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(dest)
+    digest = json.loads((fmu.parent / "build-info.json").read_text())["code_hash"]
+    return dest / "resources", digest
+
+
+def test_processes_that_start_at_once_share_one_complete_copy_of_the_code(fmu_dir, tmp_path):
+    resources, digest = _unzipped(fmu_dir / "SlowRLC.fmu", tmp_path / "unzipped")
+    code = ("import importlib.util, sys\n"
+            f"spec = importlib.util.spec_from_file_location('c', {str(resources / 'flexrobot' / 'fmus' / 'codecache.py')!r})\n"
+            "c = importlib.util.module_from_spec(spec); spec.loader.exec_module(c)\n"
+            f"print(*c.use_cached_copy(c.Path({str(resources)!r}), {digest!r}), sys.path[0])\n")
+    env = {**os.environ, "FLEXROBOT_CACHE_DIR": str(tmp_path / "cache")}
+    starts = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True) for _ in range(4)]
+    folder = tmp_path / "cache" / f"code-{digest[:16]}"
+    assert {p.communicate(timeout=120)[0] for p in starts} == {f"{folder} None {folder}\n"}  # first on sys.path
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == [folder.name]  # no half-made copy left
+    bundled = sorted(p.relative_to(resources / "flexrobot") for p in (resources / "flexrobot").rglob("*.py"))
+    assert sorted(p.relative_to(folder / "flexrobot") for p in (folder / "flexrobot").rglob("*.py")) == bundled
+    assert all((folder / "flexrobot" / p).read_bytes() == (resources / "flexrobot" / p).read_bytes() for p in bundled)
+    shipped = sorted((resources / "flexrobot-kernels").rglob("*.nb[ic]"))
+    assert shipped and all((folder / "flexrobot" / p.parent.relative_to(resources / "flexrobot-kernels") / "__pycache__"
+                            / p.name).read_bytes() == p.read_bytes() for p in shipped)
+
+
+def test_copies_unused_for_30_days_are_removed_when_a_new_one_is_made(fmu_dir, tmp_path, monkeypatch):
+    from flexrobot.fmus import codecache
+
+    resources, digest = _unzipped(fmu_dir / "FastLQR.fmu", tmp_path / "unzipped")
+    root = tmp_path / "cache"
+    monkeypatch.setenv(codecache.ENV, str(root))
+    month, now = 31 * 86400, time.time()
+    for name, age in (("code-old", month), ("code-recent", 86400)):
+        (root / name / "flexrobot").mkdir(parents=True)
+        (root / name / ".used").touch()
+        os.utime(root / name / ".used", (now - age, now - age))
+    for name, age in ((".incoming-dead", 2 * 86400), (".incoming-busy", 60)):  # a process that died; one copying
+        (root / name).mkdir()
+        os.utime(root / name, (now - age, now - age))
+    folder = codecache.cached_copy(resources, digest)
+    assert sorted(p.name for p in root.iterdir()) == sorted([".incoming-busy", "code-recent", folder.name])
+    assert codecache.cached_copy(resources, digest) == folder  # there: made once
