@@ -129,6 +129,7 @@ def _stage(dest: Path, kernels: dict[str, Path]) -> str:
     for name, src in dirs.items():
         shutil.copytree(src, dest / "flexrobot" / name,
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    (dest / KERNELS).mkdir(parents=True)
     for under, file in kernels.items():
         (dest / KERNELS / under).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(file, dest / KERNELS / under)
@@ -148,7 +149,11 @@ def requirements(code: Path) -> str:
                 modules.add(node.module.partition(".")[0])
     modules -= {*sys.stdlib_module_names, "__future__", "flexrobot", "pythonfmu"}
     declared = {}
-    for line in importlib.metadata.requires("flexrobot") or []:
+    try:
+        ours = importlib.metadata.requires("flexrobot") or []
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree
+        ours = []
+    for line in ours:
         name, spec = re.match(r"\s*([A-Za-z0-9_.-]+)\s*([^;]*)", line).groups()
         declared[name.lower()] = spec.strip()
     providers = importlib.metadata.packages_distributions()
