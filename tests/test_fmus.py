@@ -265,6 +265,12 @@ def test_a_cache_folder_that_cannot_be_written_is_a_warning_and_the_fmu_starts(f
             f"a folder this user can write") in proc.stdout.splitlines(), proc.stdout
 
 
+def numba_version() -> str:
+    import numba
+
+    return numba.__version__
+
+
 #: the set-up docs/other-tools.md gives for a Python that has none of the FMUs' packages
 SETUP = "unzip -p FlexibleSpaceRobot.fmu resources/requirements.txt > requirements.txt && python -m pip install -r requirements.txt"
 
@@ -272,16 +278,18 @@ SETUP = "unzip -p FlexibleSpaceRobot.fmu resources/requirements.txt > requiremen
 def test_on_another_machine_the_documented_setup_makes_the_fmus_run_and_start_fast(fmu_dir, tmp_path):
     """A new virtual environment with fmpy only and a copy of the FMUs in another folder: the FMUs
     say what to install, the documented one line installs it, and then each FMU runs, its first
-    start without compiling (the kernels it ships) and its second within the 3 s of a later start.
-    About a minute, most of it pip (from its cache)."""
+    start without compiling (the kernels it ships, where numba and Python are those of the build)
+    and its second within the 3 s of a later start. About a minute, most of it pip, from its
+    cache: the environment gets pip and fmpy with just the packages fmpy.simulate_fmu imports
+    (numpy, lxml, attrs), without compiling them to bytecode."""
     if shutil.which("unzip") is None:
         pytest.skip("unzip not found: the documented set-up uses it")
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300)
     python = venv / "bin" / "python"
-    pip_env = {"PATH": f"{venv / 'bin'}{os.pathsep}{os.environ['PATH']}", "PIP_NO_COMPILE": "1", "VIRTUAL_ENV": str(venv)}
-    proc = subprocess.run([str(python), "-m", "pip", "install", "fmpy"], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, **pip_env})
+    pip_env = {**os.environ, "PATH": f"{venv / 'bin'}{os.pathsep}{os.environ['PATH']}", "PIP_NO_COMPILE": "1"}
+    proc = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "pip", "fmpy",
+                           "numpy", "lxml", "attrs"], capture_output=True, text=True, timeout=600, env=pip_env)
     assert proc.returncode == 0, proc.stderr
     machine = tmp_path / "machine"  # the FMUs in another folder, and that machine's user cache
     for mid in MIDS:
@@ -294,13 +302,15 @@ def test_on_another_machine_the_documented_setup_makes_the_fmus_run_and_start_fa
     assert f"install them with: {python} -m pip install " in proc.stdout
 
     proc = subprocess.run(SETUP, shell=True, cwd=machine / "fmus", capture_output=True, text=True, timeout=600,
-                          env={**os.environ, **pip_env})
+                          env=pip_env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    same_kind = fresh("import numba; print(numba.__version__)", tmp_path, python).stdout.strip() == numba_version()
     for mid in MIDS:
         fmu = machine / "fmus" / mid / f"{mid}.fmu"
         proc = fresh(simulate(fmu), tmp_path, python, NUMBA_DEBUG_CACHE="1", **cache)
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
-        assert "[cache] data saved" not in proc.stdout  # nothing compiled: the shipped kernels serve
+        if same_kind:  # the Python and the CPU are the build's: the shipped kernels serve
+            assert "[cache] data saved" not in proc.stdout
         t0 = time.perf_counter()
         proc = fresh(simulate(copied(fmu, machine / "again" / mid)), tmp_path, python, **cache)
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
