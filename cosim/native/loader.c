@@ -92,8 +92,18 @@ typedef struct { int type; const char *func, *err_msg; int exitcode; } PyStatus;
 
 struct python { char executable[PATH_MAX], libpython[PATH_MAX], version[32], origin[PATH_MAX + 32]; };
 
+/* An error of this loader's own, to the host's logger. The text goes as the format, its %
+ * escaped, with no arguments, as pythonfmu passes its messages: a logger that formats shows the
+ * text, one that does not (fmpy's without its proxy) shows no stray "%s". */
 static void report(const fmi2CallbackFunctions *f, fmi2String name, const char *text) {
-    if (f && f->logger) f->logger(f->componentEnvironment, name, fmi2Error, "logStatusError", "%s", text);
+    char escaped[2 * sizeof failure];
+    size_t len = 0;
+    for (const char *t = text; *t && len + 2 < sizeof escaped; t++) {
+        if (*t == '%') escaped[len++] = '%';
+        escaped[len++] = *t;
+    }
+    escaped[len] = '\0';
+    if (f && f->logger) f->logger(f->componentEnvironment, name, fmi2Error, "logStatusError", escaped);
     else fprintf(stderr, "%s: %s\n", name ? name : "FMU", text);
 }
 
@@ -620,9 +630,9 @@ static void set_categories(Instance *inst, size_t n, const fmi2String categories
 
 /* A NULL array or result pointer: refused with a reason, as the Reference FMUs do. */
 static fmi2Status refuse(Instance *inst, const char *function) {
-    if (inst->host.logger)
-        inst->host.logger(inst->host.componentEnvironment, inst->name, fmi2Error, "logStatusError",
-                          "%s: an argument that may not be NULL is NULL", function);
+    char text[128];
+    snprintf(text, sizeof text, "%s: an argument that may not be NULL is NULL", function);
+    report(&inst->host, inst->name, text);
     return fmi2Error;
 }
 
