@@ -62,8 +62,8 @@ def compile_c_host(dest: Path) -> Path:
 
 
 def extract_fmus(fmu_dir: Path, dest: Path) -> dict:
-    """model identifier -> (unzipped folder, GUID); one folder for all processes, so that the
-    plant's numba kernels are compiled once and then read from their cache."""
+    """model identifier -> (unzipped folder, GUID); one folder for all processes (the FMUs' code
+    and its compiled kernels come from the per-user copy wherever they are unzipped)."""
     from fmpy import extract, read_model_description
 
     return {mid: (Path(extract(str(fmu_dir / f"{mid}.fmu"), str(dest / mid))),
