@@ -59,7 +59,7 @@ def _codecache():
 
 
 # (pythonfmu's builder imports this file too, from another folder)
-_FOLDER, _WARNING = _codecache().use_cached_copy(_RESOURCES, "{code_hash}") if (
+_, _WARNING = _codecache().use_cached_copy(_RESOURCES, "{code_hash}") if (
     _RESOURCES / "flexrobot").is_dir() else (None, None)
 try:
     from flexrobot.fmus.adapter import UnitSlave
@@ -73,7 +73,6 @@ except ModuleNotFoundError as _exc:  # numpy, scipy or numba missing: say what t
 class {mid}(UnitSlave):
     UNIT = _Unit
     CODE_HASH = "{code_hash}"
-    CODE_FOLDER = _FOLDER
     CODE_WARNING = _WARNING
     description = "{description}"
 '''

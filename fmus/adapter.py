@@ -85,9 +85,8 @@ class UnitSlave(Fmi2Slave):
 
     UNIT: type[Unit] = Unit
     CODE_HASH: str = ""
-    #: where the entry script imported the code from (None: imported before it), and why not
-    #: from the per-user copy if it could not (flexrobot.fmus.codecache)
-    CODE_FOLDER: Path | None = None
+    #: why the entry script could not import the code from its per-user copy, if it could not
+    #: (flexrobot.fmus.codecache)
     CODE_WARNING: str | None = None
     description = ""
     author = "flexrobot"
