@@ -48,7 +48,7 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from flexrobot import plant
 from flexrobot.cosim import ensure_fmus
 from flexrobot.robot import run_scenario
-from flexrobot.cosim.build3 import build_fmus3
+from flexrobot.cosim.build import build_fmus
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper-ilrci.toml"
 MID = "FlexibleSpaceRobot"
@@ -219,7 +219,7 @@ def main():
         tmp = Path(tmp)
         fmu2_dir = Path(ensure_fmus(tmp / "fmus2")[MID]).parent
         fmu3_dir = tmp / "fmus3"
-        build_fmus3(fmu3_dir)
+        build_fmus(fmu3_dir, fmi="3")
         print(f"1. the paper scenario, {stop_time:g} s at 1 ms, our master (best of {repeat}):")
         for label, per_step in scenario_costs(fmu2_dir, fmu3_dir, stop_time, repeat).items():
             print(f"   {label} FMUs: {per_step * 1e6:7.1f} us per macro step")

@@ -63,12 +63,9 @@ def _tell(message: str) -> None:
 
 
 def _build(args) -> int:
-    if args.fmi == "3":
-        from ..cosim.build3 import DEFAULT_OUT3, build_fmus3 as build
-    else:
-        from ..cosim.build import DEFAULT_OUT, build_fmus as build
+    from ..cosim.build import build_fmus
 
-    for path in build(args.out or (DEFAULT_OUT3 if args.fmi == "3" else DEFAULT_OUT)).values():
+    for path in build_fmus(args.out, notify=_tell, fmi=args.fmi).values():
         print(f"built {path}")
     return 0
 

@@ -47,7 +47,7 @@ def run_scenario(source, overrides: dict | None = None, *, out_dir: Path | str |
         scenario = load_scenario(source, overrides)
     out = prepare_output_dir(out_dir, scenario.source) if out_dir is not None else None
     comps = make_components(scenario, engine, fmu_dir, notify)
-    warm_up(scenario, notify)
+    warm_up([s.fmu for s in scenario.components.values() if s.builtin], scenario.step_size, notify)
     refs = metric_signals(scenario)
     animation = scenario.animation if animation is None else bool(animation)
     needed = list(refs.values()) + (_animated(scenario) if animation and out is not None else [])

@@ -54,6 +54,7 @@ static struct {
 
 /* The C API beyond loader.c's py, for importing the slave module and telling why it failed. */
 static struct {
+    PyObject *(*import)(const char *);
     PyObject *(*from_string)(const char *);
     int (*insert)(PyObject *, ssize_t, PyObject *);
     void (*fetch)(PyObject **, PyObject **, PyObject **);
@@ -131,7 +132,8 @@ static int load_pythonfmu3(char *why, size_t n) {
 
 static void resolve_python_api3(void) {
 #define API(field, name) *(void **)&py3.field = dlsym(RTLD_DEFAULT, name); if (!py3.field) return;
-    API(from_string, "PyUnicode_FromString") API(insert, "PyList_Insert") API(fetch, "PyErr_Fetch")
+    API(import, "PyImport_ImportModule") API(from_string, "PyUnicode_FromString") API(insert, "PyList_Insert")
+    API(fetch, "PyErr_Fetch")
     API(str, "PyObject_Str") API(utf8, "PyUnicode_AsUTF8")
 #undef API
 }
@@ -147,9 +149,9 @@ static int import_slave(const char *resources, char *why, size_t n) {
     module[strcspn(module, "\r\n")] = '\0';
 
     int gil = py.ensure();
-    PyObject *sys = py.import("sys"), *path = sys ? py.getattr(sys, "path") : NULL;
+    PyObject *sys = py3.import("sys"), *path = sys ? py.getattr(sys, "path") : NULL;
     PyObject *folder = path ? py3.from_string(resources) : NULL;
-    PyObject *imported = folder && py3.insert(path, 0, folder) == 0 ? py.import(module) : NULL;
+    PyObject *imported = folder && py3.insert(path, 0, folder) == 0 ? py3.import(module) : NULL;
     int failed = !imported;
     if (failed) {
         PyObject *type = NULL, *value = NULL, *trace = NULL;
@@ -158,7 +160,7 @@ static int import_slave(const char *resources, char *why, size_t n) {
         PyObject *text = value ? py3.str(value) : NULL;
         const char *t = name ? py3.utf8(name) : NULL, *v = text ? py3.utf8(text) : NULL;
         snprintf(why, n, "cannot import the FMU's module %s: %s: %s; the FMU runs on Python %s: %s", module,
-                 t ? t : "error", v ? v : "?", started[0] ? started : "(the host's)", HINT);
+                 t ? t : "error", v ? v : "?", started[0] ? started : "(the host's)", hint);
         drop(&name), drop(&text), drop(&type), drop(&value), drop(&trace);
         py.clear();
     }
@@ -200,6 +202,7 @@ static fmi3Instance instantiate(int model_exchange, fmi3String name, fmi3String 
         return NULL;
     }
     flockfile(stderr);  /* one Python start for all FMUs of a process (see loader.c) */
+    make_hint(resources);
     if (!real3.DoStep && !failure[0] &&
         (ensure_python(resources, why, sizeof why) || load_pythonfmu3(why, sizeof why)))
         snprintf(failure, sizeof failure, "%s", why);
