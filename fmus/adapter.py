@@ -30,10 +30,8 @@ from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 
 from ..contract import Unit, xml_value
+from .codecache import PACKAGES as BUNDLED_PACKAGES  # noqa: F401 - (byte-identical in the FMUs of one build)
 from .units import UNIT_DEFINITIONS
-
-#: the flexrobot packages an FMU bundles (byte-identical in the three FMUs of one build)
-BUNDLED_PACKAGES = ("contract", "plant", "controllers", "fmus")
 #: a local Boolean after the unit's variables: true once the FMU refused a value or a step (the
 #: reason is logged). The native loader reads it to end a refused initialization with fmi2Error.
 FAILED_VARIABLE = "fmu_failed"

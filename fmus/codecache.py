@@ -36,7 +36,7 @@ REQUIREMENTS = "requirements.txt"
 #: the folder in an FMU's resources with the compiled kernels it ships: <package folder>/<file>
 #: for that folder's __pycache__ (flexrobot.cosim.build.compile_kernels)
 KERNELS = "flexrobot-kernels"
-#: the flexrobot packages an FMU bundles (fmus/adapter.py's BUNDLED_PACKAGES)
+#: the flexrobot packages an FMU bundles (byte-identical in the FMUs of one build)
 PACKAGES = ("contract", "plant", "controllers", "fmus")
 _UNUSED = 30 * 86400  # s: a copy not used for that long is removed when a new one is made
 _USED = ".used"  # touched at every start: the copy's last use

@@ -70,3 +70,15 @@ def toys(tmp_path_factory):
     paths = {name: dest / f"{name}.fmu" for name in TOYS}
     assert all(p.is_file() for p in paths.values())
     return paths
+
+
+def requirements(folder) -> list[str]:
+    """The requirement lines of an unzipped FMU's resources/requirements.txt."""
+    lines = (ln.split("#")[0].strip() for ln in (Path(folder) / "resources" / "requirements.txt").read_text().splitlines())
+    return [ln for ln in lines if ln]
+
+
+def hint(folder) -> str:
+    """What the native loader says to do when it finds no usable Python."""
+    return (f"set FLEXROBOT_PYTHON to the python3 of an environment with {', '.join(requirements(folder))} "
+            f"(this FMU's resources/requirements.txt: python3 -m pip install -r requirements.txt)")

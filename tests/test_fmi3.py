@@ -24,7 +24,7 @@ from fmpy import fmi3  # noqa: E402
 from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from conftest import require_libtbb  # noqa: E402
+from conftest import hint, require_libtbb  # noqa: E402
 from flexrobot import cli, plant  # noqa: E402
 from flexrobot.contract import declaration, unit_class, units  # noqa: E402
 from flexrobot.fmus.adapter import FAILED_VARIABLE  # noqa: E402
@@ -394,9 +394,6 @@ def test_native_c_host_runs_the_fmi3_fmus(host3, unzipped3):
     assert "log 3 step at t = 0 s failed: flexrobot.contract.errors.StepError: input tau_m2 = nan is not finite" in stdout
 
 
-HINT = "set FLEXROBOT_PYTHON to the python3 of an environment with numpy, scipy and numba"
-
-
 def test_native_host_without_the_environment_gets_null_and_a_reason(host3, unzipped3, tmp_path):
     folder = Path(shutil.copytree(unzipped3["SlowRLC"][0], tmp_path / "SlowRLC"))
     record = folder / "resources" / "flexrobot-native" / "python.txt"
@@ -404,7 +401,7 @@ def test_native_host_without_the_environment_gets_null_and_a_reason(host3, unzip
     stdout, results = _host(host3, [_line(unzipped3, "cs", "SlowRLC", 1, {}, ["tau_0"], folder=folder)])
     assert results == [["SlowRLC", "null"]]
     assert ("log 3 cannot start Python: the Python this FMU was built with (/nonexistent/venv/bin/python3) is "
-            f"missing; {HINT}") in stdout
+            f"missing; {hint(folder)}") in stdout
 
 
 def test_native_host_with_a_module_missing_gets_null_and_a_reason(host3, unzipped3, tmp_path):
@@ -416,7 +413,8 @@ def test_native_host_with_a_module_missing_gets_null_and_a_reason(host3, unzippe
     stdout, results = _host(host3, [_line(unzipped3, "cs", "SlowRLC", 1, {}, ["tau_0"], folder=folder)] * 2)
     assert results == [["SlowRLC", "null"]] * 2
     assert re.search(r"^log 3 cannot import the FMU's module flexrobot_fmu3_SlowRLC: ModuleNotFoundError: No module "
-                     rf"named 'flexrobot_test_missing_module'; the FMU runs on Python .+: {HINT}$", stdout, re.M), stdout
+                     rf"named 'flexrobot_test_missing_module'; the FMU runs on Python .+: {re.escape(hint(folder))}$",
+                     stdout, re.M), stdout
 
 
 NAMES = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]

@@ -24,7 +24,7 @@ import pytest
 from fmpy import read_model_description
 
 from flexrobot.cosim import native
-from conftest import require_libtbb
+from conftest import hint, require_libtbb, requirements
 from flexrobot import cli
 from flexrobot.contract import unit_class, units
 
@@ -59,18 +59,6 @@ def host(tmp_path_factory):
 def fmus(fmu_dir, tmp_path_factory):
     """model identifier -> (unzipped folder, GUID), shared by the tests' host processes."""
     return stress.extract_fmus(fmu_dir, tmp_path_factory.mktemp("unzipped"))
-
-
-def requirements(folder) -> list[str]:
-    """The requirement lines of an unzipped FMU's resources/requirements.txt."""
-    lines = (ln.split("#")[0].strip() for ln in (Path(folder) / "resources" / "requirements.txt").read_text().splitlines())
-    return [ln for ln in lines if ln]
-
-
-def hint(folder) -> str:
-    """What the loader says to do when it finds no usable Python."""
-    return (f"set FLEXROBOT_PYTHON to the python3 of an environment with {', '.join(requirements(folder))} "
-            f"(this FMU's resources/requirements.txt: python3 -m pip install -r requirements.txt)")
 
 
 def _vr(folder, names):
@@ -262,7 +250,7 @@ def every_function_says(status="3"):
     return [(f, status) for f in STATUS_FUNCTIONS] + [("FreeInstance", "-")]
 
 
-@pytest.mark.parametrize("mid", list(FMU_UNITS))
+@pytest.mark.parametrize("mid", list(units()))
 def test_a_host_that_ignores_a_failed_start_gets_fmi2Error_from_every_function(careless, fmus, tmp_path, mid):
     folder = moved_copy(fmus, mid, tmp_path)
     proc, logs, calls = careless_run(careless, fmus, mid, folder)
@@ -355,7 +343,7 @@ def test_ecos_given_fmus_that_cannot_start_exits_normally_and_logs_why(fmu_dir, 
     proc = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", "--stopTime", "0.01",
                            "-l", "debug"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    for mid in FMU_UNITS:
+    for mid in units():
         assert re.search(rf"/{mid}\.fmu\] fmi2Error FLEXROBOT_PYTHON=/nonexistent/bin/python3: cannot run it "
                          r"\(No such file or directory\)", proc.stdout + proc.stderr), proc.stdout + proc.stderr
 

@@ -57,17 +57,18 @@ class Loader:
     tool: str  #: the binary it stands in front of, kept as <modelIdentifier><tool>.so
     failed: str  #: where the model description declares the fmu_failed variable
     exports: str | None  #: a linker version script: the functions the loader exports
-    crashes: str  #: whose crashes the FMUs keep without it
+    without: str  #: what the FMUs are without it
 
 
 #: by FMI major version
 LOADERS = {
     "2": Loader("loader.c", ("loader.c", "describe.py"), "binaries/linux64", ".pythonfmu",
-                f"ModelVariables/ScalarVariable[@name='{FAILED_VARIABLE}']", None, "pythonfmu 0.7.0"),
+                f"ModelVariables/ScalarVariable[@name='{FAILED_VARIABLE}']", None,
+                "the FMUs run in Python hosts only (fmpy, libcosimpy, ecospy) and keep pythonfmu 0.7.0's crashes"),
     # loader.c's FMI 2.0 functions stay inside the FMI 3.0 loader
     "3": Loader("loader3.c", ("loader3.c", "loader.c", "describe.py"), "binaries/x86_64-linux", ".pythonfmu3",
                 f"ModelVariables/Boolean[@name='{FAILED_VARIABLE}']", "{ global: fmi3*; local: *; };\n",
-                "pythonfmu3 0.3.4"),
+                "the FMI 3.0 FMUs run in Python hosts only (fmpy, ecospy) and keep pythonfmu3 0.3.4's crashes"),
 }
 
 
@@ -153,7 +154,6 @@ def add_native_loader(fmus: Iterable[Path], fmi: str = "2") -> bool:
             for fmu in fmus:
                 _install(Path(fmu), binary, record, loader)
     except LoaderUnavailable as exc:
-        warnings.warn(f"{exc}: the FMUs run in Python hosts only (fmpy, libcosimpy, ecospy) and "
-                      f"keep {loader.crashes}'s crashes (docs/other-tools.md)", FlexrobotWarning, stacklevel=2)
+        warnings.warn(f"{exc}: {loader.without} (docs/other-tools.md)", FlexrobotWarning, stacklevel=2)
         return False
     return True
