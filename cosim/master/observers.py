@@ -100,40 +100,51 @@ class Recorder(Observer):
         self._row(master, t0)
         if self._env:
             # values current in the bus after every step are read there, the others asked for
+            from . import envelope
+
             slots = [master.bus_slot(*ref.split(".", 1)) for ref in self._env]
-            self._in_bus = np.array([i for i, s in enumerate(slots) if s is not None], dtype=np.intp)
-            self._bus_index = np.array([s for s in slots if s is not None], dtype=np.intp)
-            self._asked = _grouped([ref for ref, s in zip(self._env, slots) if s is None])
-            self._asked_at = np.array([i for i, s in enumerate(slots) if s is None], dtype=np.intp)
-            self._values = np.empty(len(self._env))
-            self._read(master)
-            self._lo, self._hi, self._sum, self._n = self._values.copy(), self._values.copy(), self._values.copy(), 1
+            in_bus = [i for i, s in enumerate(slots) if s is not None]
+            asked = [i for i, s in enumerate(slots) if s is None]
+            self._update = envelope.update
+            self._bus_index = np.array([slots[i] for i in in_bus], dtype=np.intp)
+            groups, start = [], 0
+            for comp, (names, _) in _grouped([self._env[i] for i in asked]):  # (in groups' order)
+                groups.append((comp, names, slice(start, start + len(names))))
+                start += len(names)
+            self._asked = groups
+            self._asked_values = np.zeros(len(asked))
+            #: the envelope position of each value: the bus's, then the asked ones group by group
+            self._read_order = [*in_bus, *(self._env.index(f"{c}.{n}") for c, names, _ in groups for n in names)]
+            m = len(self._env)
+            self._work = np.zeros(3 * m)
+            self._work[:2 * m] = [math.inf] * m + [-math.inf] * m
+            self._n = 1
+            self._step(master)
             self._close()
 
-    def _read(self, master) -> None:
-        values = self._values
-        values[self._in_bus] = master.bus.take(self._bus_index)
-        for comp, (names, positions) in self._asked:
-            values[self._asked_at[positions]] = master.get(comp, names)
+    def _step(self, master) -> None:
+        """The values now, into the running minima, maxima and sums."""
+        values = self._asked_values
+        for comp, names, at in self._asked:
+            values[at] = master.get(comp, names)
+        self._update(master.bus, self._bus_index, values, self._work)
 
     def _close(self) -> None:
         """The interval's minimum, maximum and mean, recorded; a new interval begins."""
-        for i, ref in enumerate(self._env):
-            lo, hi, mean = self.recording.envelope[ref]
-            lo.append(float(self._lo[i]))
-            hi.append(float(self._hi[i]))
-            mean.append(float(self._sum[i] / self._n))
-        self._lo.fill(math.inf)
-        self._hi.fill(-math.inf)
-        self._sum.fill(0.0)
+        m = len(self._env)
+        work = self._work.tolist()
+        for j, i in enumerate(self._read_order):
+            stats = self.recording.envelope[self._env[i]]
+            stats[0].append(work[j])
+            stats[1].append(work[m + j])
+            stats[2].append(work[2 * m + j] / self._n)
+        self._work[:2 * m] = [math.inf] * m + [-math.inf] * m
+        self._work[2 * m:] = 0.0
         self._n = 0
 
     def step_complete(self, master, k, t):
         if self._env:
-            self._read(master)
-            np.minimum(self._lo, self._values, out=self._lo)
-            np.maximum(self._hi, self._values, out=self._hi)
-            self._sum += self._values
+            self._step(master)
             self._n += 1
         if (k + 1) % self.every == 0:
             self._row(master, t)
