@@ -46,7 +46,7 @@ from ..plant.model import N_Q, P_KB, rest_state
 from ..contract import StepError
 from .kernels import matrix, pack, vector
 from .params import FastParams
-from .sampled import Predictor, dlqr, plant_linear_model, zoh
+from .sampled import Predictor, dlqr, one_thread, plant_linear_model, zoh
 from .slow import lqr
 
 
@@ -85,6 +85,7 @@ class FastController:
     FastLQR unit in its order, and write ``y = [tau_m (2), tau_nf (2)]``.
     """
 
+    @one_thread  # the gain, bit for bit whatever the threads (sampled.one_thread)
     def __init__(self, params: FastParams | None = None):
         p = FastParams() if params is None else params
         self.params = p

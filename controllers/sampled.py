@@ -8,7 +8,8 @@ runs in (docs/reproduction.md, "Designed for the sample rate" and "Under a Jacob
 * :func:`plant_linear_model`: the plant of eqs. 9-12 linearized about rest at a pose, the model
   the fast unit predicts with;
 * :class:`Predictor`: x(t_k + d h) from x(t_k) and the inputs held over the d steps in between,
-  on a linear model (d = 0: no prediction).
+  on a linear model (d = 0: no prediction);
+* :func:`one_thread`: the controllers' design runs with BLAS / LAPACK on one thread.
 
 Everything here is ours. Each use is switched by a parameter of the unit that is off by default,
 so that the paper's settings stay reproducible.
@@ -18,11 +19,32 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+from threadpoolctl import ThreadpoolController
 
 from ..plant import PlantParams, linearized_system, rest_state
 from ..plant.model import N_Q, N_X
 
 
+#: the BLAS / LAPACK / OpenMP libraries loaded with numpy and scipy (found once: about 2 ms)
+_POOLS = ThreadpoolController()
+
+
+def one_thread(func):
+    """func, run with every BLAS, LAPACK and OpenMP thread pool of the process limited to one
+    thread (the previous limits restored after).
+
+    A controller's constants are computed once per run but must be the same bits in every
+    process, and OpenBLAS (or MKL) shares the work of a routine differently, and so rounds
+    differently, with more threads: scipy's Riccati solver gives the virtual force gain K_s
+    (eq. 79) one ulp apart with 2 threads and with 1. How many threads a process has depends on
+    OMP_NUM_THREADS, OPENBLAS_NUM_THREADS, MKL_NUM_THREADS and its cores (a Dask worker has 1, a
+    plain Python process or an FMU host one per core). The matrices are small (at most 33 x 33
+    with the default N = 3), so threads only cost time here.
+    """
+    return _POOLS.wrap(limits=1)(func)
+
+
+@one_thread
 def zoh(A, B, h: float):
     """Exact discretization over h of dx/dt = A x + B u with u held: (Phi, Gamma).
 
@@ -35,6 +57,7 @@ def zoh(A, B, h: float):
     return Phi[:n, :n], Phi[:n, n:]
 
 
+@one_thread
 def dlqr(Phi, Gamma, Q, R):
     """K with u_k = -K x_k minimizing sum_k x_k^T Q x_k + u_k^T R u_k for x_{k+1} = Phi x_k +
     Gamma u_k: K = (R + Gamma^T P Gamma)^-1 Gamma^T P Phi, P the stabilizing solution of the
@@ -76,6 +99,7 @@ class Predictor:
         self.A, self.B, self.delay = np.asarray(A, float), np.asarray(B, float), int(delay)
         self._h = None
 
+    @one_thread
     def _build(self, h):
         Phi, Gam = zoh(self.A, self.B, h)
         d = self.delay

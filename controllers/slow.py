@@ -46,7 +46,7 @@ from ..plant.model import rest_state
 from ..contract import StepError
 from .kernels import matrix, pack, vector
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
-from .sampled import Predictor, dlqr, zoh
+from .sampled import Predictor, dlqr, one_thread, zoh
 
 
 def desired_torque(params: SlowParams, t) -> np.ndarray:
@@ -94,6 +94,7 @@ def virtual_force_model(params: SlowParams):
     return A, B
 
 
+@one_thread
 def lqr(A, B, Q, R):
     """K = R^-1 B^T P with P the stabilizing solution of P A + A^T P - P B R^-1 B^T P + Q = 0."""
     P = scipy.linalg.solve_continuous_are(A, B, Q, R)
@@ -207,6 +208,7 @@ class SlowController:
     """The sampled-data ILRC / ILRCI. ``output(t, q, dq, delta, ddelta)`` computes the torques at
     t_k; ``advance(h)`` then moves the internal states to t_k + h."""
 
+    @one_thread  # the gains, bit for bit whatever the threads (sampled.one_thread)
     def __init__(self, params: SlowParams | None = None):
         p = SlowParams() if params is None else params
         self.params = p
