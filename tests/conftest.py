@@ -1,34 +1,98 @@
 """Shared fixtures: the FMUs are built once per test session from the installed code."""
 
-import ctypes
+import functools
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
+from cdp import CHROMIUM
+
 WORKER = Path(__file__).with_name("fmu_worker.py")
-LIBTBB = "libtbb.so.12"
 TOYS_DIR = Path(__file__).with_name("toy_fmus")
+LIBTBB = "libtbb.so.12"
 TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")
 
 
-def have_libtbb() -> bool:
-    """Whether ecospy's native library can load: it needs libtbb.so.12, which pip does not install."""
+# ---- what some tests need beyond pip: one probe per resource, asked once per process ---------
+
+def _import_error(module: str) -> str | None:
+    """Why ``import module`` fails in a fresh Python (its last line of error), or None. A fresh
+    process: a native library that fails to load leaves this one untouched."""
+    proc = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True, timeout=120)
+    return None if proc.returncode == 0 else (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
+
+
+def _command_error(*cmd) -> str | None:
+    """Why ``cmd`` cannot run here (not found, or its exit status), or None."""
+    if shutil.which(cmd[0]) is None:
+        return f"{cmd[0]} not found"
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    return None if proc.returncode == 0 else f"{' '.join(map(str, cmd))}: exit {proc.returncode} {proc.stderr.strip()[-300:]}"
+
+
+def _gcc_error() -> str | None:
+    """Why gcc cannot build a shared library here (what the native loader and the C FMUs need)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp, "probe.c")
+        src.write_text("int probe(void) { return 0; }\n")
+        return _command_error("gcc", "-shared", "-fPIC", str(src), "-o", str(Path(tmp, "probe.so")))
+
+
+def _ffmpeg_error() -> str | None:
+    """Why imageio-ffmpeg's ffmpeg binary cannot run here."""
     try:
-        ctypes.CDLL(LIBTBB)
-        return True
-    except OSError:
-        return False
+        import imageio_ffmpeg
+    except ImportError as exc:
+        return str(exc)
+    return _command_error(imageio_ffmpeg.get_ffmpeg_exe(), "-version")
 
 
-def require_libtbb() -> None:
-    """Skip, saying why, where ecos cannot run."""
-    if not have_libtbb():
-        pytest.skip(f"ecos (ecospy) needs {LIBTBB}, which pip does not install: on Debian, "
-                    f"apt-get install libtbb12 (.ci/run does)")
+@dataclass(frozen=True)
+class Resource:
+    what: str  #: what it is, for the reason
+    remedy: str  #: how to get it
+    probe: Callable[[], str | None]  #: None where it works, else why not
+
+
+RESOURCES = {
+    "ecos": Resource("ecos (ecospy and its ecos command)",
+                     f"their native library needs {LIBTBB}, which pip does not install: on Debian, apt-get install "
+                     "libtbb12 (.ci/run does)", lambda: _import_error("ecospy")),
+    "libcosim": Resource("libcosim (libcosimpy)", "pip install -e '.[test]'",
+                         lambda: _import_error("libcosimpy.CosimExecution")),
+    "chromium": Resource("headless Chromium", f"{CHROMIUM} is Debian's chromium: apt-get install chromium "
+                         "(.ci/run does)", lambda: _command_error(str(CHROMIUM), "--version")),
+    "gcc": Resource("a C compiler (gcc)", "on Debian, apt-get install gcc (.ci/run does); without it the "
+                    "FMUs have no native loader", _gcc_error),
+    "ffmpeg": Resource("ffmpeg (imageio-ffmpeg)", "pip install -e '.[test]'", _ffmpeg_error),
+}
+
+
+@functools.cache
+def unavailable(name: str) -> str | None:
+    """None where the resource works here, else the reason a test that needs it skips."""
+    res = RESOURCES[name]
+    error = res.probe()
+    return None if error is None else f"{res.what} cannot run here ({error}); {res.remedy}"
+
+
+def have(name: str) -> bool:
+    return unavailable(name) is None
+
+
+def require(name: str) -> None:
+    """Skip the calling test, saying why and what to install, where the resource cannot run."""
+    reason = unavailable(name)
+    if reason is not None:
+        pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from flexrobot.cosim.paper import closed_loop
-from conftest import WORKER, require_libtbb
+from conftest import WORKER, require
 from flexrobot.contract import BUILTINS, declaration
 from flexrobot.fmus.adapter import FAILED_VARIABLE
 
@@ -99,6 +99,7 @@ def test_failures_discard_and_instance_stays_usable(run_worker, case):
 
 
 def test_refused_value_is_reported_by_fmpy_simulate_and_libcosim(run_worker, fmu_dir, tmp_path):
+    require("libcosim")
     out = run_worker("refused")
     assert out["fmpy"]["raised"] == "FMICallException" and "fmi2ExitInitializationMode" in out["fmpy"]["message"]
     assert any("k_b = -500.0 must be a finite positive number" in m for m in out["fmpy"]["log"])
@@ -139,6 +140,7 @@ def test_two_instances_of_one_fmu_do_not_interfere(run_worker):
 
 
 def test_fmus_load_and_step_in_libcosim(run_worker):
+    require("libcosim")
     out = run_worker("libcosim")
     for mid in MIDS:
         assert out[mid]["ok"]
@@ -147,7 +149,7 @@ def test_fmus_load_and_step_in_libcosim(run_worker):
 
 
 def test_fmus_load_and_step_in_ecos(run_worker):
-    require_libtbb()
+    require("ecos")
     out = run_worker("ecos")
     for mid in MIDS:
         assert out[mid]["time"] == pytest.approx(0.1)

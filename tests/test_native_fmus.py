@@ -7,7 +7,6 @@ Each run is checked against the recurrence its algorithm defines, written out he
 definitions (docs/master.md), and the Jacobi run against libcosim on the same FMUs."""
 
 import json
-import shutil
 import subprocess
 import sys
 import warnings
@@ -18,6 +17,7 @@ import fmpy
 import numpy as np
 import pytest
 
+from conftest import require
 from flexrobot.contract import FlexrobotWarning
 from flexrobot.cosim import ScenarioError, load_scenario, run_scenario
 
@@ -63,8 +63,7 @@ def _model_description(identifier, variables, flags="") -> str:
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     """{model identifier: path of its .fmu}, compiled from tests/native_fmus/mechanics.c."""
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found: the C FMUs cannot be compiled")
+    require("gcc")
     out = tmp_path_factory.mktemp("native_fmus")
     headers = Path(fmpy.__file__).parent / "c-code"
     paths = {}
@@ -210,7 +209,7 @@ def test_iterations_over_fmus_that_cannot_save_their_state_are_refused(fmus, tmp
 
 
 def test_libcosim_agrees_under_jacobi(fmus, tmp_path):
-    pytest.importorskip("libcosimpy", reason="libcosimpy not installed (the test extra)")
+    require("libcosim")
     from flexrobot.cosim.scenario.ssp import export_ssp
 
     path = _scenario(fmus, tmp_path, 'algorithm = "jacobi"\ninitialization = "simultaneous"')

@@ -23,7 +23,7 @@ import pytest
 from fmpy import read_model_description
 
 from flexrobot.cosim import native
-from conftest import require_libtbb
+from conftest import require
 from flexrobot import cli
 from flexrobot.contract import BUILTINS as FMU_UNITS, unit_class
 
@@ -44,14 +44,9 @@ def _bench():
 stress = _bench()
 
 
-def _needs_gcc():
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found: the FMUs have no native loader and the C host cannot be compiled")
-
-
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    _needs_gcc()
+    require("gcc")
     return stress.compile_c_host(tmp_path_factory.mktemp("host") / "c_host")
 
 
@@ -194,12 +189,10 @@ def test_stress_lifecycles_across_fresh_processes_exit_normally(host, fmus):
 
 
 def _ecos():
-    _needs_gcc()
-    try:
-        import ecospy
-    except ImportError:
-        pytest.skip("ecospy is not installed")
-    require_libtbb()
+    require("gcc")
+    require("ecos")
+    import ecospy
+
     return Path(ecospy.__file__).parent / "binaries" / "ecos"
 
 

@@ -7,15 +7,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from cdp import CHROMIUM, Browser
+from cdp import Browser
+from conftest import require
 from flexrobot.plant.declaration import COORDINATES, INITIAL_STATE
 from flexrobot.visuals.animate import write_animation
 from flexrobot.visuals.plots import plot_results
 from flexrobot.visuals.report import write_report
-
-pytestmark = pytest.mark.skipif(not CHROMIUM.exists(),
-                                reason=f"chromium not installed: {CHROMIUM} is absent (apt-get install chromium)")
-
 
 def _run_folder(folder):
     """A results folder as a run leaves it: figures, animation, summary with every kind of check."""
@@ -41,6 +38,7 @@ def _run_folder(folder):
 
 @pytest.fixture
 def browser(tmp_path):
+    require("chromium")
     pytest.importorskip("websocket", reason="websocket-client not installed (the test extra)")
     profile = tmp_path / "profile"
     profile.mkdir()

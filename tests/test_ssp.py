@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from conftest import have_libtbb, require_libtbb
+from conftest import have, require
 from flexrobot import cli
 from flexrobot.cosim import Master
 from flexrobot.cosim import make_components, run_scenario
@@ -58,13 +58,14 @@ def paper_ssp(fmu_dir, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def tools(paper_ssp, tmp_path_factory):
-    """libcosim and ecos running the exported SSP unchanged, each in a fresh process, in parallel."""
+    """libcosim and ecos running the exported SSP unchanged, each in a fresh process, in parallel
+    (those that can run here: a test of one that cannot skips, saying why)."""
     ssp, _ = paper_ssp
     dest = tmp_path_factory.mktemp("tools")
     procs = {tool: subprocess.Popen([sys.executable, str(WORKER), tool, str(ssp), str(dest / f"{tool}.json"),
                                      repr(H), str(round(STOP / H)), *RECORD],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for tool in ("libcosim", "ecos") if tool != "ecos" or have_libtbb()}
+             for tool in ("libcosim", "ecos") if have(tool)}
     out = {}
     for tool, proc in procs.items():
         stdout, stderr = proc.communicate(timeout=300)
@@ -261,26 +262,27 @@ def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
 
 # ---- other tools -------------------------------------------------------------------------------
 
-def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(paper_ssp, tools, fmu_dir, tmp_path):
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(tool, paper_ssp, tools, fmu_dir, tmp_path):
+    require(tool)
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "simultaneous"})
     n = round(STOP / H)
     assert ours.shape == (n + 1, len(RECORD))
     plant, torques = slice(0, len(PLANT)), slice(len(PLANT), len(RECORD))
-    for tool, got in tools.items():
-        np.testing.assert_allclose(got["times"], np.arange(1, n + 1) * H, rtol=0, atol=1e-12)
-        rows = got["rows"]
-        assert rows.shape == (n, len(RECORD))
-        np.testing.assert_allclose(rows[:, plant], ours[1:, plant], rtol=0, atol=1e-9, err_msg=tool)
-        scale = np.abs(ours[:, torques]).max(axis=0)  # tau_m chatters at thousands of N.m
-        np.testing.assert_array_less(np.abs(rows[:, torques] - ours[1:, torques]).max(axis=0), 1e-9 * scale)
-        assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
-    assert "libcosim" in tools
+    got = tools[tool]
+    np.testing.assert_allclose(got["times"], np.arange(1, n + 1) * H, rtol=0, atol=1e-12)
+    rows = got["rows"]
+    assert rows.shape == (n, len(RECORD))
+    np.testing.assert_allclose(rows[:, plant], ours[1:, plant], rtol=0, atol=1e-9)
+    scale = np.abs(ours[:, torques]).max(axis=0)  # tau_m chatters at thousands of N.m
+    np.testing.assert_array_less(np.abs(rows[:, torques] - ours[1:, torques]).max(axis=0), 1e-9 * scale)
+    assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
 
 
 def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, tmp_path):
     """ecos calls doStep(t, h) with h = 0.001 exactly, as we do: identical, from t0 on."""
-    require_libtbb()
+    require("ecos")
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "simultaneous"})
     np.testing.assert_array_equal(tools["ecos"]["rows"], ours[1:])
@@ -288,6 +290,7 @@ def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, 
 
 
 def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir):
+    require("libcosim")
     ssp, _ = paper_ssp
     scenario = load_scenario(ssp, {**JACOBI, "experiment.initialization": "simultaneous"})
     comps = make_components(scenario, "fmpy", fmu_dir)
@@ -343,6 +346,7 @@ def test_the_exported_closed_loop_runs_20_s_in_libcosim_and_under_jacobi_near_ga
     """libcosim's Jacobi master delays every controller output by a step: the exported SSP tells
     the controllers so (input_delay), and the loop ends as close to the target as under
     Gauss-Seidel (at most 2x the final error, or 1e-3 rad)."""
+    require("libcosim")
     gs = run_scenario(name, engine="direct", plots=False, checks=False)
     jacobi = run_scenario(name, {"experiment.algorithm": "jacobi"}, engine="direct", plots=False)
     ssp = tmp_path / f"{name}.ssp"

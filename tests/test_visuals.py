@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import require
 from flexrobot.cli import main
 from flexrobot.contract import ResultsError, UsageError
 from flexrobot.plant import (base_position, end_effector_position, joint_positions,
@@ -211,7 +212,9 @@ def test_mp4_without_imageio_ffmpeg_names_the_package(tmp_path, monkeypatch):
 
 
 def test_mp4_where_imageio_ffmpeg_is_installed(tmp_path):
-    ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="imageio-ffmpeg not installed (the mp4 extra)")
+    require("ffmpeg")
+    import imageio_ffmpeg as ffmpeg
+
     _results(tmp_path / "run", t_end=0.5)
     anim = animate_results(tmp_path / "run", tmp_path / "a.mp4", fps=10)
     assert anim.frames == 6
