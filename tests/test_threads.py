@@ -17,6 +17,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from flexrobot.controllers import FastController, FastParams, SlowController, SlowParams
+from flexrobot.cosim import run_scenario
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 H = 1e-3
@@ -49,6 +50,24 @@ def test_design_is_the_same_bits_with_any_number_of_blas_threads(overrides):
         assert got.keys() == reference.keys()
         for name, value in reference.items():
             assert np.array_equal(got[name], value), (threads, name, np.abs(got[name] - value).max())
+
+
+RUNS = {  # every design path again, and the steps (the predictors' products among them) with it
+    "paper-ilrci": {},
+    "ours-10ms": {},
+    "paper-ilrci under Jacobi": {"experiment.algorithm": "jacobi"},
+}
+
+
+@pytest.mark.parametrize("name", RUNS, ids=RUNS.keys())
+def test_a_direct_run_is_the_same_bytes_with_any_number_of_blas_threads(name, tmp_path):
+    overrides = {"experiment.stop_time": 0.2, **RUNS[name]}
+    written = {}
+    for threads in (1, 4):
+        with threadpool_limits(threads):
+            run_scenario(name.split()[0], overrides, out_dir=tmp_path / str(threads), engine="direct", plots=False)
+        written[threads] = (tmp_path / str(threads) / "results.csv").read_bytes()
+    assert written[4] == written[1]
 
 
 RUN = """import sys
