@@ -1,4 +1,4 @@
-"""The same bits whatever the thread settings of the process (docs/reproduction.md, "The same
+"""The same bits whatever the thread settings of the process (docs/results.md, "The same
 numbers in every process"): the controllers' design runs with BLAS / LAPACK on one thread.
 
 With more threads, OpenBLAS rounds scipy's Riccati solution differently: the virtual force gain
