@@ -1,4 +1,6 @@
-"""Shared fixtures: the FMUs are built once per test session from the installed code."""
+"""Shared fixtures (the FMUs are built once per test session, per worker, from the installed
+code), the probes of what some tests need beyond pip, and the session's set-up: numba's kernels
+compiled once before pytest-xdist starts its workers."""
 
 import functools
 import json
@@ -7,6 +9,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -19,6 +22,40 @@ WORKER = Path(__file__).with_name("fmu_worker.py")
 TOYS_DIR = Path(__file__).with_name("toy_fmus")
 LIBTBB = "libtbb.so.12"
 TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")
+
+
+WARM_KERNELS = Path(__file__).with_name("warm_kernels.py")
+
+
+# ---- the session -------------------------------------------------------------------------------
+
+def pytest_configure(config):
+    """In the main process (the xdist controller, or the only one): the folder where the FMUs
+    keep the compiled code of the copy of flexrobot they bundle (FLEXROBOT_CACHE_DIR), for every
+    process of the session, so that no test writes into the user's own cache. It is pytest's
+    cache folder of this checkout (kept from one session to the next, like numba's cache of the
+    checked-out code; `pytest --cache-clear` empties it), else a temporary one."""
+    if hasattr(config, "workerinput") or "FLEXROBOT_CACHE_DIR" in os.environ:
+        return  # a worker inherits the controller's
+    cache = getattr(config, "cache", None)
+    folder = cache.mkdir("flexrobot-cache") if cache is not None else Path(tempfile.mkdtemp(prefix="flexrobot-cache-"))
+    os.environ["FLEXROBOT_CACHE_DIR"] = str(folder)
+
+
+def pytest_sessionstart(session):
+    """Before the xdist workers start (their own hook runs after this one): every numba kernel
+    the tests use compiled into the on-disk cache, or loaded from it, in one process, so that no
+    two workers compile the same kernel at once and the first compile is paid once."""
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, str(WARM_KERNELS)], capture_output=True, text=True, timeout=900)
+    if proc.returncode != 0:
+        raise pytest.UsageError(f"compiling the numba kernels failed ({WARM_KERNELS.name}):\n{proc.stderr[-3000:]}")
+    spent = time.perf_counter() - start
+    if spent > 10:
+        config.get_terminal_writer().line(f"numba kernels compiled for the workers in {spent:.0f} s (cached: once)")
 
 
 # ---- what some tests need beyond pip: one probe per resource, asked once per process ---------

@@ -17,16 +17,21 @@ PAPER = next(p for p in SCENARIOS if p.stem == "paper-ilrci")
 CLI = [sys.executable, "-m", "flexrobot.cli"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_shipped_scenario_passes_its_checks_through_the_fmus(path, fmu_dir, tmp_path):
-    summary = run_scenario(path, out_dir=tmp_path, fmu_dir=fmu_dir)
+    """The whole run, as long as the scenario says (its checks look at its last seconds); the
+    figures, which cost more than the run, for the paper's scenario only (tests/test_plots.py
+    draws every figure)."""
+    plots = path == PAPER
+    summary = run_scenario(path, out_dir=tmp_path, fmu_dir=fmu_dir, plots=plots)
     failed = [c for c in summary["checks"] if not c["passed"]]
     assert summary["checks"], "every shipped scenario encodes what it shows"
     assert summary["passed"], failed or summary["stop_reason"]
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written["scenario"] == path.stem == summary["scenario"]
     assert (tmp_path / "results.csv").stat().st_size > 1000
-    assert any(f.endswith(".png") for f in written["files"])
+    assert any(f.endswith(".png") for f in written["files"]) == plots
 
 
 def test_engines_agree_and_results_have_the_design_format(fmu_dir, tmp_path):
