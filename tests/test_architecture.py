@@ -102,6 +102,8 @@ def test_no_function_is_longer_than_80_lines():
     assert long == []
 
 
+
+@pytest.mark.slow
 def test_observers_see_every_phase():
     from flexrobot.cosim.master import Observer
     from flexrobot.cosim.paper import paper_system

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the benchmark scripts in fresh processes
 BENCH = Path(__file__).resolve().parent.parent / "bench"
 
 

@@ -147,6 +147,8 @@ def test_claim1_rf1000_limit_cycle_instead_of_convergence():
     assert np.abs(r.e[r.t >= 14]).max() > 0.05            # and joint 2 does not converge
 
 
+
+@pytest.mark.slow
 def test_claim1_ilrci_converges_with_our_fast_lqr():
     r = Run(20.0, 1e-3, SLOW_PAPER, FAST_OURS)
     e0 = np.abs(r.e[0])                                   # [0.9, 0.1, 0.7] rad
@@ -167,6 +169,7 @@ def test_claim1_ilrc_without_rc_with_boundary_layer_converges_to_machine_precisi
 # claim 2: the RC term on a periodic target
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("slow", [SLOW_PAPER, {**SLOW_PAPER, **BL}], ids=["sgn", "BL"])
 def test_claim2_rc_lowers_the_periodic_error_period_after_period(slow):
     T, n = 5.0, 8
@@ -197,6 +200,8 @@ def test_claim3_without_tau_nf_the_loop_diverges(slow):
 # claim 4: the virtual force
 
 
+
+@pytest.mark.slow
 def test_claim4_virtual_force_default_weights_no_effect_ours_reduces_link_vibration():
     base = {**NO_RC, **BL}
     off = Run(10.0, 1e-3, {**base, **NO_VF}, FAST_OURS).rms(DELTA, 3, 10)
@@ -207,6 +212,8 @@ def test_claim4_virtual_force_default_weights_no_effect_ours_reduces_link_vibrat
     assert (off / ours)[[0, 2]].min() > 1.4               # the first modes of both links
 
 
+
+@pytest.mark.slow
 def test_claim4_virtual_force_does_not_reduce_forced_vibration_of_a_periodic_motion():
     slow = {**SLOW_REC, **sinusoid(0.1, 5.0)}
     on, off = Run(20.0, 1e-3, slow, FAST_OURS), Run(20.0, 1e-3, {**slow, **NO_VF}, FAST_OURS)
@@ -251,6 +258,8 @@ def test_claim6_tau_oj_within_eq49_but_motor_torques_reach_thousands(slow, fast,
 # the robust RC variant (not the paper's)
 
 
+
+@pytest.mark.slow
 def test_robust_rc_variant_learns_joint_2_faster_but_not_base_and_joint_1():
     T, t_end = 5.0, 40.0
     base = {**SLOW_PAPER, **sinusoid(0.1, T)}
@@ -330,6 +339,8 @@ def test_linearized_jacobi_loop_is_unstable_and_the_compensation_restores_gauss_
     assert (slow_only.rate > 1.0) if name == "paper-ilrci" else (slow_only.radius < 1.0)
 
 
+
+@pytest.mark.slow
 def test_paper_scenario_under_jacobi_with_the_compensation_stays_within_the_gauss_seidel_error():
     short = {"experiment.stop_time": 6.0}
     jac = {**short, "experiment.algorithm": "jacobi"}

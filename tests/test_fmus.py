@@ -10,11 +10,13 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from flexrobot.cli import main
 from flexrobot.cosim.paper import closed_loop
 from conftest import WORKER, require
 from flexrobot.contract import BUILTINS, declaration
 from flexrobot.fmus.adapter import FAILED_VARIABLE
 
+pytestmark = pytest.mark.slow  # FMUs in fresh processes and other hosts
 MIDS = list(BUILTINS)
 
 
@@ -72,6 +74,10 @@ def test_closed_loop_through_fmus_equals_direct_engine(run_worker):
         assert np.ptp(a[:, 0]) > 1e-3  # the loop moved
 
 
+FMPY_PROBE = pytest.mark.xdist_group("fmpy probe")  # its tests share one fresh process (run_worker)
+
+
+@FMPY_PROBE
 @pytest.mark.parametrize("mid", ["FlexibleSpaceRobot", "SlowRLC"])
 def test_state_save_step_restore_step_is_bitwise(run_worker, mid):
     s = run_worker("fmpy")[f"state_{mid}"]
@@ -80,6 +86,7 @@ def test_state_save_step_restore_step_is_bitwise(run_worker, mid):
     assert s["serial"] == s["first"]
 
 
+@FMPY_PROBE
 @pytest.mark.parametrize("case", ["nan_input", "bad_parameter", "percent_in_message", "diverging",
                                   "slow_bad_gain", "fast_inf_input"])
 def test_failures_discard_and_instance_stays_usable(run_worker, case):
@@ -133,6 +140,7 @@ def test_loader_makes_the_step_calls_as_pythonfmu_does(run_worker):
     assert len({tuple(c[2]) for c in ours if c[0] == "getReal state"}) == 8
 
 
+@FMPY_PROBE
 def test_two_instances_of_one_fmu_do_not_interfere(run_worker):
     twins = run_worker("fmpy")["twins"]
     assert twins["together"] == twins["alone"]
@@ -157,14 +165,18 @@ def test_fmus_load_and_step_in_ecos(run_worker):
     assert abs(out["SlowRLC"]["value"]) > 1.0
 
 
-def test_cli_build_and_check(tmp_path):
+def test_cli_build_and_check(tmp_path, capsys):
+    """`flexrobot build` in a process of its own; `flexrobot check` in this one (cli.main, the
+    command's entry point), where the FMUs reuse the compiled kernels: a fresh process would
+    compile them again (the FMUs in fresh processes are the probes' tests above)."""
     cli = [sys.executable, "-m", "flexrobot.cli"]
     proc = subprocess.run(cli + ["build", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     for mid in MIDS:
-        proc = subprocess.run(cli + ["check", str(tmp_path / f"{mid}.fmu")], capture_output=True, text=True, timeout=300)
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        assert "all checks passed" in proc.stdout and "FAIL" not in proc.stdout
+        code = main(["check", str(tmp_path / f"{mid}.fmu")])
+        out = capsys.readouterr().out
+        assert code == 0, out
+        assert "all checks passed" in out and "FAIL" not in out
     bad = tmp_path / "broken.fmu"
     bad.write_text("not a zip")
     proc = subprocess.run(cli + ["check", str(bad)], capture_output=True, text=True, timeout=60)

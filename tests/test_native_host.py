@@ -27,6 +27,7 @@ from conftest import require
 from flexrobot import cli
 from flexrobot.contract import BUILTINS as FMU_UNITS, unit_class
 
+pytestmark = pytest.mark.slow  # native hosts in fresh processes
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
 H = 1e-3

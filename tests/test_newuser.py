@@ -26,6 +26,8 @@ def _strict(text):
     return json.loads(text, parse_constant=refuse)
 
 
+
+@pytest.mark.slow
 def test_runs_with_other_overrides_or_engine_do_not_overwrite_each_other(tmp_path):
     a = flexrobot("run", "paper-ilrci", *SHORT, cwd=tmp_path)
     assert a.returncode == 0, a.stdout + a.stderr
@@ -39,6 +41,8 @@ def test_runs_with_other_overrides_or_engine_do_not_overwrite_each_other(tmp_pat
     assert (first / "results.csv").read_bytes() == before
 
 
+
+@pytest.mark.slow
 def test_shipped_scenario_by_name_from_any_directory_with_strict_json_and_skipped_checks(tmp_path):
     proc = flexrobot("run", "paper-ilrci", *SHORT, "--out", "r", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -117,6 +121,8 @@ def test_help_states_the_exit_codes():
     assert proc.returncode == 0 and "exit codes: 0 done" in " ".join(proc.stdout.split())
 
 
+
+@pytest.mark.slow
 def test_first_run_says_that_it_builds_the_fmus(tmp_path):
     proc = flexrobot("run", "paper-ilrci", "--quiet", "--set", "experiment.stop_time=0.01", "--out", str(tmp_path / "r"),
                      "--fmu-dir", str(tmp_path / "fmus"))

@@ -66,6 +66,8 @@ def no_pyplot_figures():
     assert plt.get_fignums() == before
 
 
+
+@pytest.mark.slow
 def test_all_signals_write_all_figures(tmp_path):
     t, c = synthetic()
     files = plot_results(t, c, tmp_path, bounds=BOUNDS, title="synthetic")
@@ -207,6 +209,8 @@ def test_decimation_keeps_extremes():
     assert plots._decimate(short, short)[0] is short
 
 
+
+@pytest.mark.slow
 def test_repeated_calls_leak_no_pyplot_figures(tmp_path):
     import matplotlib.pyplot as plt
 
@@ -216,6 +220,8 @@ def test_repeated_calls_leak_no_pyplot_figures(tmp_path):
         assert plt.get_fignums() == []
 
 
+
+@pytest.mark.slow
 def test_fast_for_a_long_run(tmp_path):
     """200 s, 20 000 rows, ~50 columns: the end-of-run plotting stays well under 2 s."""
     t, c = synthetic(n=20000, t_end=200.0)

@@ -47,6 +47,7 @@ def browser(tmp_path):
     b.close()
 
 
+@pytest.mark.slow
 def test_report_in_chromium(tmp_path, browser):
     folder = tmp_path / "run"
     folder.mkdir()

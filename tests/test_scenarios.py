@@ -62,6 +62,8 @@ def test_overrides_equal_the_ablation_file():
     assert run_scenario(PAPER, short, engine="direct")["metrics"] != ablation["metrics"]
 
 
+
+@pytest.mark.slow
 def test_diverging_run_keeps_its_results(tmp_path):
     summary = run_scenario(PAPER.with_name("paper-ilrci-10ms.toml"), out_dir=tmp_path, engine="direct")
     assert not summary["completed"] and summary["passed"]
@@ -122,6 +124,8 @@ def test_malformed_toml_is_one_error_line_without_traceback(tmp_path):
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+
+@pytest.mark.slow
 def test_cli_run_explain_and_exit_codes(tmp_path):
     proc = subprocess.run(CLI + ["run", str(PAPER), "--explain", "--engine", "direct"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0

@@ -56,6 +56,10 @@ def paper_ssp(fmu_dir, tmp_path_factory):
     return out, found
 
 
+#: the tests of the other tools share one worker: `tools` starts them once per process
+TOOLS = pytest.mark.xdist_group("ssp tools")
+
+
 @pytest.fixture(scope="module")
 def tools(paper_ssp, tmp_path_factory):
     """libcosim and ecos running the exported SSP unchanged, each in a fresh process, in parallel
@@ -205,6 +209,8 @@ def test_round_trip_keeps_overrides_and_file_components(fmu_dir, tmp_path):
     assert (back.stop_time, back.step_size, back.algorithm) == (0.5, 0.002, "jacobi")
 
 
+
+@pytest.mark.slow
 def test_an_ssp_from_elsewhere_runs_as_libcosim_and_ecos_run_it(paper_ssp, tmp_path):
     ssp, _ = paper_ssp
     root = etree.fromstring(_ssd(ssp))
@@ -240,6 +246,8 @@ def test_unsupported_or_broken_packages_are_scenario_errors(paper_ssp, tmp_path)
         load_scenario(tmp_path / "junk.ssp")
 
 
+
+@pytest.mark.slow
 def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
     out = tmp_path / "paper.ssp"
     rc = cli.main(["export", str(PAPER), "--ssp", str(out), "--fmu-dir", str(fmu_dir),
@@ -262,6 +270,8 @@ def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
 
 # ---- other tools -------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@TOOLS
 @pytest.mark.parametrize("tool", ["libcosim", "ecos"])
 def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(tool, paper_ssp, tools, fmu_dir, tmp_path):
     require(tool)
@@ -280,6 +290,8 @@ def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(tool, 
     assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
 
 
+@pytest.mark.slow
+@TOOLS
 def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, tmp_path):
     """ecos calls doStep(t, h) with h = 0.001 exactly, as we do: identical, from t0 on."""
     require("ecos")
@@ -289,6 +301,8 @@ def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, 
     assert tools["ecos"]["initial"] == ours[0].tolist()
 
 
+@pytest.mark.slow
+@TOOLS
 def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir):
     require("libcosim")
     ssp, _ = paper_ssp
@@ -308,10 +322,14 @@ def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir
     np.testing.assert_array_equal(tools["libcosim"]["rows"], result.array()[1:])
 
 
+@pytest.mark.slow
+@TOOLS
 def test_the_tools_initialize_as_our_default_master(paper_ssp, tools, fmu_dir, tmp_path):
     """Our FMUs' outputs are valid in initialization mode, so the tools' simultaneous
     initialization reaches the values of our sequential one: the controllers start from the
     plant's initial state (tau_0 = -140.085 N.m from q(0) of the paper, not +146.019 from q = 0)."""
+    require("ecos")
+    require("libcosim")
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "sequential"})
     tau_0 = RECORD.index("slow.tau_0")
@@ -341,6 +359,7 @@ def test_simultaneous_initialization_in_the_master_on_both_engines(fmu_dir, tmp_
         load_scenario(PAPER, {"experiment.initialization": "iterative"})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-ilrci", "ours"])
 def test_the_exported_closed_loop_runs_20_s_in_libcosim_and_under_jacobi_near_gauss_seidel(name, fmu_dir, tmp_path):
     """libcosim's Jacobi master delays every controller output by a step: the exported SSP tells

@@ -202,6 +202,8 @@ def same(a, b) -> bool:
     return (a == b) or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
 
+
+@pytest.mark.slow
 def test_local_cluster_rows_equal_run_scenario_bit_for_bit(tmp_path):
     path = write(tmp_path, LOCAL)
     out = tmp_path / "out"
@@ -269,6 +271,8 @@ def worker_child(nanny: subprocess.Popen, other_than: int | None = None):
     raise AssertionError("the nanny started no worker")
 
 
+
+@pytest.mark.slow
 def test_scheduler_fmus_and_a_worker_killed_mid_sweep(tmp_path, scheduler, fmu_dir):
     file, nannies = scheduler
     path = write(tmp_path, """name = "remote"
@@ -296,6 +300,8 @@ scenario = "paper-ilrci"
     assert table.attrs["workers"] == 2
 
 
+
+@pytest.mark.slow
 def test_a_run_whose_workers_die_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
     import dask
     import psutil
@@ -347,6 +353,8 @@ seed = 3
 """
 
 
+
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_with_every_run_once(tmp_path, capsys):
     path = write(tmp_path, RESUMED)
     out = tmp_path / "out"

@@ -272,6 +272,8 @@ def test_the_animation_uses_the_runs_lengths(tmp_path):
 
 # ---- the run hook --------------------------------------------------------------------------------
 
+
+@pytest.mark.slow
 def test_a_run_writes_its_animation_and_report(tmp_path):
     from flexrobot.cosim import run_scenario
 
