@@ -1,34 +1,135 @@
-"""Shared fixtures: the FMUs are built once per test session from the installed code."""
+"""Shared fixtures (the FMUs are built once per test session, per worker, from the installed
+code), the probes of what some tests need beyond pip, and the session's set-up: numba's kernels
+compiled once before pytest-xdist starts its workers."""
 
-import ctypes
+import functools
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
+import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
+from cdp import CHROMIUM
+
 WORKER = Path(__file__).with_name("fmu_worker.py")
-LIBTBB = "libtbb.so.12"
 TOYS_DIR = Path(__file__).with_name("toy_fmus")
+LIBTBB = "libtbb.so.12"
 TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine", "Plant", "Typed")
 
 
-def have_libtbb() -> bool:
-    """Whether ecospy's native library can load: it needs libtbb.so.12, which pip does not install."""
+WARM_KERNELS = Path(__file__).with_name("warm_kernels.py")
+
+
+# ---- the session -------------------------------------------------------------------------------
+
+def pytest_configure(config):
+    """In the main process (the xdist controller, or the only one): the folder where the FMUs
+    keep the compiled code of the copy of flexrobot they bundle (FLEXROBOT_CACHE_DIR), for every
+    process of the session, so that no test writes into the user's own cache. It is pytest's
+    cache folder of this checkout (kept from one session to the next, like numba's cache of the
+    checked-out code; `pytest --cache-clear` empties it), else a temporary one."""
+    if hasattr(config, "workerinput") or "FLEXROBOT_CACHE_DIR" in os.environ:
+        return  # a worker inherits the controller's
+    cache = getattr(config, "cache", None)
+    folder = cache.mkdir("flexrobot-cache") if cache is not None else Path(tempfile.mkdtemp(prefix="flexrobot-cache-"))
+    os.environ["FLEXROBOT_CACHE_DIR"] = str(folder)
+
+
+def pytest_sessionstart(session):
+    """Before the xdist workers start (their own hook runs after this one): every numba kernel
+    the tests use compiled into the on-disk cache, or loaded from it, in one process, so that no
+    two workers compile the same kernel at once and the first compile is paid once."""
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, str(WARM_KERNELS)], capture_output=True, text=True, timeout=900)
+    if proc.returncode != 0:
+        raise pytest.UsageError(f"compiling the numba kernels failed ({WARM_KERNELS.name}):\n{proc.stderr[-3000:]}")
+    spent = time.perf_counter() - start
+    if spent > 10:
+        config.get_terminal_writer().line(f"numba kernels compiled for the workers in {spent:.0f} s (cached: once)")
+
+
+# ---- what some tests need beyond pip: one probe per resource, asked once per process ---------
+
+def _import_error(module: str) -> str | None:
+    """Why ``import module`` fails in a fresh Python (its last line of error), or None. A fresh
+    process: a native library that fails to load leaves this one untouched."""
+    proc = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True, timeout=120)
+    return None if proc.returncode == 0 else (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
+
+
+def _command_error(*cmd) -> str | None:
+    """Why ``cmd`` cannot run here (not found, or its exit status), or None."""
+    if shutil.which(cmd[0]) is None:
+        return f"{cmd[0]} not found"
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    return None if proc.returncode == 0 else f"{' '.join(map(str, cmd))}: exit {proc.returncode} {proc.stderr.strip()[-300:]}"
+
+
+def _gcc_error() -> str | None:
+    """Why gcc cannot build a shared library here (what the native loader and the C FMUs need)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp, "probe.c")
+        src.write_text("int probe(void) { return 0; }\n")
+        return _command_error("gcc", "-shared", "-fPIC", str(src), "-o", str(Path(tmp, "probe.so")))
+
+
+def _ffmpeg_error() -> str | None:
+    """Why imageio-ffmpeg's ffmpeg binary cannot run here."""
     try:
-        ctypes.CDLL(LIBTBB)
-        return True
-    except OSError:
-        return False
+        import imageio_ffmpeg
+    except ImportError as exc:
+        return str(exc)
+    return _command_error(imageio_ffmpeg.get_ffmpeg_exe(), "-version")
 
 
-def require_libtbb() -> None:
-    """Skip, saying why, where ecos cannot run."""
-    if not have_libtbb():
-        pytest.skip(f"ecos (ecospy) needs {LIBTBB}, which pip does not install: on Debian, "
-                    f"apt-get install libtbb12 (.ci/run does)")
+@dataclass(frozen=True)
+class Resource:
+    what: str  #: what it is, for the reason
+    remedy: str  #: how to get it
+    probe: Callable[[], str | None]  #: None where it works, else why not
+
+
+RESOURCES = {
+    "ecos": Resource("ecos (ecospy and its ecos command)",
+                     f"their native library needs {LIBTBB}, which pip does not install: on Debian, apt-get install "
+                     "libtbb12 (.ci/run does)", lambda: _import_error("ecospy")),
+    "libcosim": Resource("libcosim (libcosimpy)", "pip install -e '.[test]'",
+                         lambda: _import_error("libcosimpy.CosimExecution")),
+    "chromium": Resource("headless Chromium", f"{CHROMIUM} is Debian's chromium: apt-get install chromium "
+                         "(.ci/run does)", lambda: _command_error(str(CHROMIUM), "--version")),
+    "gcc": Resource("a C compiler (gcc)", "on Debian, apt-get install gcc (.ci/run does); without it the "
+                    "FMUs have no native loader", _gcc_error),
+    "ffmpeg": Resource("ffmpeg (imageio-ffmpeg)", "pip install -e '.[test]'", _ffmpeg_error),
+}
+
+
+@functools.cache
+def unavailable(name: str) -> str | None:
+    """None where the resource works here, else the reason a test that needs it skips."""
+    res = RESOURCES[name]
+    error = res.probe()
+    return None if error is None else f"{res.what} cannot run here ({error}); {res.remedy}"
+
+
+def have(name: str) -> bool:
+    return unavailable(name) is None
+
+
+def require(name: str) -> None:
+    """Skip the calling test, saying why and what to install, where the resource cannot run."""
+    reason = unavailable(name)
+    if reason is not None:
+        pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")

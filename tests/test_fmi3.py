@@ -24,7 +24,7 @@ from fmpy import fmi3  # noqa: E402
 from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from conftest import hint, require_libtbb  # noqa: E402
+from conftest import hint, require  # noqa: E402
 from flexrobot import cli, plant  # noqa: E402
 from flexrobot.contract import declaration, unit_class, units  # noqa: E402
 from flexrobot.fmus.adapter import FAILED_VARIABLE  # noqa: E402
@@ -313,16 +313,11 @@ def test_without_a_c_compiler_the_fmi3_build_makes_plain_fmus_and_says_so_once(t
 
 # ---- native hosts ------------------------------------------------------------------------------
 
-def _needs_gcc():
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found: the FMI 3.0 FMUs have no native loader and the C host cannot be compiled")
-
-
 @pytest.fixture(scope="module")
 def host3(tmp_path_factory):
     from flexrobot.cosim.native import fmi_headers
 
-    _needs_gcc()
+    require("gcc")
     dest = tmp_path_factory.mktemp("host3") / "c_host3"
     subprocess.run(["gcc", "-O1", "-Wall", "-I", str(fmi_headers()), str(Path(__file__).with_name("c_host3.c")),
                     "-o", str(dest), "-ldl"], check=True, capture_output=True, text=True)
@@ -424,7 +419,7 @@ NAMES = ["plant.q_0", "plant.delta_11", "slow.tau_0", "fast.tau_m1"]
 def ssp3(fmu3_dir, tmp_path_factory):
     """paper-ilrci over 0.1 s on the FMI 3.0 FMUs as an SSP (prepared for a Jacobi master), and
     our master's run of it under Jacobi: (SSP path, our values at t = 0, 1, ... 100 ms)."""
-    require_libtbb()
+    require("ecos")
     from flexrobot.robot import run_scenario
 
     folder = tmp_path_factory.mktemp("ssp3")

@@ -24,10 +24,11 @@ import pytest
 from fmpy import read_model_description
 
 from flexrobot.cosim import native
-from conftest import hint, require_libtbb, requirements
+from conftest import hint, require, requirements
 from flexrobot import cli
 from flexrobot.contract import unit_class, units
 
+pytestmark = pytest.mark.slow  # native hosts in fresh processes
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper-ilrci.toml"
 H = 1e-3
@@ -44,14 +45,9 @@ def _bench():
 stress = _bench()
 
 
-def _needs_gcc():
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found: the FMUs have no native loader and the C host cannot be compiled")
-
-
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    _needs_gcc()
+    require("gcc")
     return stress.compile_c_host(tmp_path_factory.mktemp("host") / "c_host")
 
 
@@ -226,7 +222,7 @@ assert len(STATUS_FUNCTIONS) + len(["GetTypesPlatform", "GetVersion", "Instantia
 def careless(tmp_path_factory):
     from flexrobot.cosim.native import fmi_headers
 
-    _needs_gcc()
+    require("gcc")
     dest = tmp_path_factory.mktemp("careless") / "c_careless_host"
     subprocess.run(["gcc", "-O1", "-Wall", "-I", str(fmi_headers()), str(ROOT / "tests" / "c_careless_host.c"),
                     "-o", str(dest), "-ldl"], check=True, capture_output=True, text=True)
@@ -293,12 +289,10 @@ def test_null_arguments_are_refused_and_a_freed_instance_is_unknown(careless, fm
 
 
 def _ecos():
-    _needs_gcc()
-    require_libtbb()  # first: importing ecospy without it raises OSError
-    try:
-        import ecospy
-    except ImportError:
-        pytest.skip("ecospy is not installed")
+    require("gcc")
+    require("ecos")
+    import ecospy
+
     return Path(ecospy.__file__).parent / "binaries" / "ecos"
 
 

@@ -19,16 +19,21 @@ PAPER = next(p for p in SCENARIOS if p.stem == "paper-ilrci")
 CLI = [sys.executable, "-m", "flexrobot.cli"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_shipped_scenario_passes_its_checks_through_the_fmus(path, fmu_dir, tmp_path):
-    summary = run_scenario(path, out_dir=tmp_path, fmu_dir=fmu_dir)
+    """The whole run, as long as the scenario says (its checks look at its last seconds); the
+    figures, which cost more than the run, for the paper's scenario only (tests/test_plots.py
+    draws every figure)."""
+    plots = path == PAPER
+    summary = run_scenario(path, out_dir=tmp_path, fmu_dir=fmu_dir, plots=plots)
     failed = [c for c in summary["checks"] if not c["passed"]]
     assert summary["checks"], "every shipped scenario encodes what it shows"
     assert summary["passed"], failed or summary["stop_reason"]
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written["scenario"] == path.stem == summary["scenario"]
     assert (tmp_path / "results.csv").stat().st_size > 1000
-    assert any(f.endswith(".png") for f in written["files"])
+    assert any(f.endswith(".png") for f in written["files"]) == plots
 
 
 def test_engines_agree_and_results_have_the_design_format(fmu_dir, tmp_path):
@@ -59,6 +64,8 @@ def test_overrides_equal_the_ablation_file():
     assert run_scenario(PAPER, short, engine="direct")["metrics"] != ablation["metrics"]
 
 
+
+@pytest.mark.slow
 def test_diverging_run_keeps_its_results(tmp_path):
     summary = run_scenario(PAPER.with_name("paper-ilrci-10ms.toml"), out_dir=tmp_path, engine="direct")
     assert not summary["completed"] and summary["passed"]
@@ -148,6 +155,8 @@ def test_malformed_toml_is_one_error_line_without_traceback(tmp_path):
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+
+@pytest.mark.slow
 def test_cli_run_explain_and_exit_codes(tmp_path):
     proc = subprocess.run(CLI + ["run", str(PAPER), "--explain", "--engine", "direct"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0

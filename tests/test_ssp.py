@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from conftest import have_libtbb, require_libtbb
+from conftest import have, require
 from flexrobot import cli
 from flexrobot.cosim import Master, make_components
 from flexrobot.cosim.scenario import ScenarioError
@@ -56,15 +56,20 @@ def paper_ssp(fmu_dir, tmp_path_factory):
     return out, found
 
 
+#: the tests of the other tools share one worker: `tools` starts them once per process
+TOOLS = pytest.mark.xdist_group("ssp tools")
+
+
 @pytest.fixture(scope="module")
 def tools(paper_ssp, tmp_path_factory):
-    """libcosim and ecos running the exported SSP unchanged, each in a fresh process, in parallel."""
+    """libcosim and ecos running the exported SSP unchanged, each in a fresh process, in parallel
+    (those that can run here: a test of one that cannot skips, saying why)."""
     ssp, _ = paper_ssp
     dest = tmp_path_factory.mktemp("tools")
     procs = {tool: subprocess.Popen([sys.executable, str(WORKER), tool, str(ssp), str(dest / f"{tool}.json"),
                                      repr(H), str(round(STOP / H)), *RECORD],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for tool in ("libcosim", "ecos") if tool != "ecos" or have_libtbb()}
+             for tool in ("libcosim", "ecos") if have(tool)}
     out = {}
     for tool, proc in procs.items():
         stdout, stderr = proc.communicate(timeout=300)
@@ -204,6 +209,8 @@ def test_round_trip_keeps_overrides_and_file_components(fmu_dir, tmp_path):
     assert (back.stop_time, back.step_size, back.algorithm) == (0.5, 0.002, "jacobi")
 
 
+
+@pytest.mark.slow
 def test_an_ssp_from_elsewhere_runs_as_libcosim_and_ecos_run_it(paper_ssp, tmp_path):
     ssp, _ = paper_ssp
     root = etree.fromstring(_ssd(ssp))
@@ -239,6 +246,8 @@ def test_unsupported_or_broken_packages_are_scenario_errors(paper_ssp, tmp_path)
         load_scenario(tmp_path / "junk.ssp")
 
 
+
+@pytest.mark.slow
 def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
     out = tmp_path / "paper.ssp"
     rc = cli.main(["export", str(PAPER), "--ssp", str(out), "--fmu-dir", str(fmu_dir),
@@ -261,33 +270,41 @@ def test_cli_export_and_run_an_ssp(fmu_dir, tmp_path, capsys):
 
 # ---- other tools -------------------------------------------------------------------------------
 
-def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(paper_ssp, tools, fmu_dir, tmp_path):
+@pytest.mark.slow
+@TOOLS
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_libcosim_and_ecos_run_the_exported_scenario_as_our_jacobi_master(tool, paper_ssp, tools, fmu_dir, tmp_path):
+    require(tool)
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "simultaneous"})
     n = round(STOP / H)
     assert ours.shape == (n + 1, len(RECORD))
     plant, torques = slice(0, len(PLANT)), slice(len(PLANT), len(RECORD))
-    for tool, got in tools.items():
-        np.testing.assert_allclose(got["times"], np.arange(1, n + 1) * H, rtol=0, atol=1e-12)
-        rows = got["rows"]
-        assert rows.shape == (n, len(RECORD))
-        np.testing.assert_allclose(rows[:, plant], ours[1:, plant], rtol=0, atol=1e-9, err_msg=tool)
-        scale = np.abs(ours[:, torques]).max(axis=0)  # tau_m chatters at thousands of N.m
-        np.testing.assert_array_less(np.abs(rows[:, torques] - ours[1:, torques]).max(axis=0), 1e-9 * scale)
-        assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
-    assert "libcosim" in tools
+    got = tools[tool]
+    np.testing.assert_allclose(got["times"], np.arange(1, n + 1) * H, rtol=0, atol=1e-12)
+    rows = got["rows"]
+    assert rows.shape == (n, len(RECORD))
+    np.testing.assert_allclose(rows[:, plant], ours[1:, plant], rtol=0, atol=1e-9)
+    scale = np.abs(ours[:, torques]).max(axis=0)  # tau_m chatters at thousands of N.m
+    np.testing.assert_array_less(np.abs(rows[:, torques] - ours[1:, torques]).max(axis=0), 1e-9 * scale)
+    assert np.ptp(rows[:, 0]) > 1e-3  # the loop moved
 
 
+@pytest.mark.slow
+@TOOLS
 def test_ecos_runs_the_exported_scenario_identically(paper_ssp, tools, fmu_dir, tmp_path):
     """ecos calls doStep(t, h) with h = 0.001 exactly, as we do: identical, from t0 on."""
-    require_libtbb()
+    require("ecos")
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "simultaneous"})
     np.testing.assert_array_equal(tools["ecos"]["rows"], ours[1:])
     assert tools["ecos"]["initial"] == ours[0].tolist()
 
 
+@pytest.mark.slow
+@TOOLS
 def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir):
+    require("libcosim")
     ssp, _ = paper_ssp
     scenario = load_scenario(ssp, {**JACOBI, "experiment.initialization": "simultaneous"})
     comps = make_components(scenario, "fmpy", fmu_dir)
@@ -305,10 +322,14 @@ def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir
     np.testing.assert_array_equal(tools["libcosim"]["rows"], result.array()[1:])
 
 
+@pytest.mark.slow
+@TOOLS
 def test_the_tools_initialize_as_our_default_master(paper_ssp, tools, fmu_dir, tmp_path):
     """Our FMUs' outputs are valid in initialization mode, so the tools' simultaneous
     initialization reaches the values of our sequential one: the controllers start from the
     plant's initial state (tau_0 = -140.085 N.m from q(0) of the paper, not +146.019 from q = 0)."""
+    require("ecos")
+    require("libcosim")
     ssp, _ = paper_ssp
     ours = _ours(ssp, fmu_dir, tmp_path, **{"experiment.initialization": "sequential"})
     tau_0 = RECORD.index("slow.tau_0")
@@ -338,11 +359,13 @@ def test_simultaneous_initialization_in_the_master_on_both_engines(fmu_dir, tmp_
         load_scenario(PAPER, {"experiment.initialization": "iterative"})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-ilrci", "ours"])
 def test_the_exported_closed_loop_runs_20_s_in_libcosim_and_under_jacobi_near_gauss_seidel(name, fmu_dir, tmp_path):
     """libcosim's Jacobi master delays every controller output by a step: the exported SSP tells
     the controllers so (input_delay), and the loop ends as close to the target as under
     Gauss-Seidel (at most 2x the final error, or 1e-3 rad)."""
+    require("libcosim")
     gs = run_scenario(name, engine="direct", plots=False, checks=False)
     jacobi = run_scenario(name, {"experiment.algorithm": "jacobi"}, engine="direct", plots=False)
     ssp = tmp_path / f"{name}.ssp"

@@ -5,7 +5,6 @@ against what the two FMUs must give, and a failure while writing the results tha
 rest."""
 
 import csv
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -13,6 +12,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
+from conftest import require
 from flexrobot.cosim.results import read_csv
 from flexrobot.robot import run_scenario
 from flexrobot.contract import ScenarioError
@@ -60,8 +60,7 @@ def _model_description(identifier, variables, dependencies) -> str:
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found: the C FMUs cannot be compiled")
+    require("gcc")
     out = tmp_path_factory.mktemp("typed_fmus")
     headers = Path(fmpy.__file__).parent / "c-code"
     paths = {}
