@@ -5,6 +5,7 @@ and another machine."""
 
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -202,6 +203,16 @@ def fresh(code: str, cwd: Path, python=sys.executable, **env) -> subprocess.Comp
                           env={**os.environ, **env})
 
 
+def cpu_seconds(action):
+    """(what action returns, the CPU seconds, user and system, of the processes it ran): what a
+    start costs, whatever else the machine is doing (on a quiet machine its wall time; the
+    wall times are measured by bench/bench_start.py)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    result = action()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return result, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
+
 def simulate(fmu: Path, **kwargs) -> str:
     """The code of a `python -c` that simulates fmu with fmpy for 0.05 s and prints what it raised."""
     return ("import fmpy\ntry:\n"
@@ -223,17 +234,16 @@ def copied(fmu: Path, folder: Path) -> Path:
 @pytest.mark.parametrize("mid", MIDS)
 def test_a_later_start_of_a_new_copy_in_a_fresh_process_takes_at_most_3_s(fmu_dir, tmp_path, mid):
     """The issue's check: each FMU copied to a new folder, in a fresh `python -c` process after one
-    earlier run, is instantiated, initialized and run for 0.05 s within 3 s (before, 12-15 s:
-    every process compiled the kernels anew in the folder the host unpacked the FMU into)."""
+    earlier run, is instantiated, initialized and run for 0.05 s within 3 s of its CPU (before,
+    12-15 s: every process compiled the kernels anew in the folder the host unpacked the FMU into)."""
     def start(name):
         copy = copied(fmu_dir / f"{mid}.fmu", tmp_path / name)
-        t0 = time.perf_counter()
-        proc = fresh(simulate(copy), tmp_path)
+        proc, cpu = cpu_seconds(lambda: fresh(simulate(copy), tmp_path))
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
-        return time.perf_counter() - t0
+        return cpu
 
     start("first")
-    assert min(start("later"), start("again")) <= 3.0  # the better of two: a busy machine adds noise
+    assert start("later") <= 3.0
 
 
 @pytest.mark.parametrize("debug_logging", [False, True])
@@ -325,10 +335,10 @@ def test_on_another_machine_the_documented_setup_makes_the_fmus_run_and_start_fa
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
         if same_kind:  # the Python and the CPU are the build's: the shipped kernels serve
             assert "[cache] data saved" not in proc.stdout
-        t0 = time.perf_counter()
-        proc = fresh(simulate(copied(fmu, machine / "again" / mid)), tmp_path, python, **cache)
+        proc, cpu = cpu_seconds(lambda: fresh(simulate(copied(fmu, machine / "again" / mid)), tmp_path, python,
+                                              **cache))
         assert proc.returncode == 0 and "raised" not in proc.stdout, proc.stdout + proc.stderr
-        assert time.perf_counter() - t0 <= 3.0
+        assert cpu <= 3.0
 
 
 def _unzipped(fmu: Path, dest: Path) -> tuple[Path, str]:
