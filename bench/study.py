@@ -335,7 +335,7 @@ def exp_rc(quick=False):
     # what the recommended VF weights cost on a periodic target
     amp, T, n = (0.1, 0.1, 0.1), 5.0, 12
     rec = per_period_rms(run(n * T, 1e-3, {**SLOW_REC, **sinusoid(amp, T)}, FAST_OURS), T)
-    row(2, f"A = 0.1, T = 5 s, recommended (Qs_ddelta 300, BL)", f"RMS e last period {fmt(rec[-1])}")
+    row(2, "A = 0.1, T = 5 s, recommended (Qs_ddelta 300, BL)", f"RMS e last period {fmt(rec[-1])}")
 
 
 def exp_fast(quick=False):

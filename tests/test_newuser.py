@@ -5,7 +5,6 @@ errors that name the file, the key and the reason before anything runs."""
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -83,9 +82,8 @@ def test_scenarios_lists_every_shipped_scenario_with_the_whole_first_sentence_of
 
 
 def test_unwritable_results_folder_fails_before_the_run(tmp_path):
-    start = time.perf_counter()
     proc = flexrobot("run", "periodic", "--out", "/proc/flexrobot-results", "--quiet")
-    assert proc.returncode == 2 and time.perf_counter() - start < 30
+    assert proc.returncode == 2 and proc.stdout == ""  # nothing ran: no run's line
     assert proc.stderr.startswith("error: ") and "results folder /proc/flexrobot-results: cannot write there" in proc.stderr
     assert "Traceback" not in proc.stderr
 

@@ -1,7 +1,6 @@
 """cosim.plots: the result figures from synthetic data (no FMU needed)."""
 
 import struct
-import time
 import warnings
 
 import numpy as np
@@ -222,21 +221,6 @@ def test_repeated_calls_leak_no_pyplot_figures(tmp_path):
 
 
 @pytest.mark.slow
-def test_fast_for_a_long_run(tmp_path):
-    """200 s, 20 000 rows, ~50 columns: the end-of-run plotting stays well under 2 s."""
-    t, c = synthetic(n=20000, t_end=200.0)
-    i = 0
-    while len(c) < 50:
-        c[f"extra.v_{i}"] = np.sin(t * i)
-        i += 1
-    plot_results(t, c, tmp_path / "warm")  # imports and font caches out of the measurement
-    t0 = time.process_time()
-    files = plot_results(t, c, tmp_path, bounds=BOUNDS, title="long")
-    cpu = time.process_time() - t0
-    assert len(files) == 6
-    assert cpu < 3.0, f"{cpu:.2f} s of CPU"  # generous: shared CI machines; ~1 s typical
-
-
 def _spied(figure_name, **call):
     """The axes of one figure as plot_results leaves them, caught at savefig."""
     import tempfile

@@ -295,7 +295,7 @@ def test_a_run_writes_its_animation_and_report(tmp_path):
     assert page.media("image/gif") == [(tmp_path / "animation.gif").read_bytes()]
     quiet = run_scenario("paper-ilrci", {"experiment.stop_time": 0.05}, out_dir=tmp_path / "q",
                          engine="direct", plots=False)
-    assert "animation" not in quiet and quiet["files"] == ["results.csv", "summary.json", "report.html"]
+    assert "animation" not in quiet and quiet["files"] == ["results.csv", "envelope.csv", "summary.json", "report.html"]
 
 
 def test_a_run_whose_plant_cannot_be_drawn_says_why(tmp_path):

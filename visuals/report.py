@@ -275,8 +275,8 @@ def render_report(out_dir, summary: dict, files) -> str:
     """The HTML of a run's report page, embedding the files (names in out_dir) it shows."""
     folder = Path(out_dir)
     name = str(summary.get("scenario", "run"))
-    badge = (f'<span class="status pass">passed</span>' if summary.get("passed")
-             else f'<span class="status fail">not passed</span>')
+    badge = ('<span class="status pass">passed</span>' if summary.get("passed")
+             else '<span class="status fail">not passed</span>')
     head = (f"<header><h1>{escape(name)} {badge}</h1>"
             f'<p class="description">{escape(str(summary.get("description") or "").strip())}</p></header>')
     parts = [head, _section("outcome", "Outcome", _outcome(summary)),

@@ -317,7 +317,7 @@ class FMUComponent:
         self._in_names, self._out_names = list(inputs), list(outputs)
         reals = all(self.variables[n].type == "Real" for n in (*inputs, *outputs))
         self._fast = reals
-        n_in, n_out = len(inputs), len(outputs)
+        n_in = len(inputs)
         inbuf = np.array([float(self._start.get(n, self.variables[n].start or 0.0)) for n in inputs])
         if not reals:
             self._inbuf = inbuf
