@@ -8,7 +8,8 @@ default rk6 plant integrator) it prints:
 1. the master's wall time (``summary["wall_time_s"]``, best of --repeat) in the direct engine (the
    three units in-process) and through the three FMUs on fmpy, per run and per macro step, and
    what the FMUs add per step;
-2. where a macro step goes, per part (each component's step, its exchange with the bus, the
+2. where a macro step goes, per part (each component's inputs gathered from the bus, its step,
+   which sets them, steps and writes its outputs into the bus (for an FMU one call into it), the
    finiteness check, the recording), in both engines;
 3. the master's own overhead per step, with do-nothing components of the same shape, wiring and
    recording;
@@ -84,18 +85,15 @@ def part_costs(scenario, comps, n_steps):
     spent = {}
     for k in range(n_steps):
         t = scenario.start_time + k * h
-        for name, (gather, inbuf, push, step, pull, _) in zip(m.order, m.algorithm.ports):
+        for name, (gather, inbuf, run, _) in zip(m.order, m.algorithm.ports):
             a = clock()
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
-                push()
             b = clock()
-            step(t, h)
+            run(t, h)
             c = clock()
-            pull()
-            d = clock()
+            spent[f"{name} gather"] = spent.get(f"{name} gather", 0) + b - a
             spent[f"{name} step"] = spent.get(f"{name} step", 0) + c - b
-            spent[f"{name} exchange"] = spent.get(f"{name} exchange", 0) + b - a + d - c
         a = clock()
         m.check(t + h)
         b = clock()

@@ -87,12 +87,10 @@ class Reversed(Algorithm):
 
     def step(self, t, h):
         take = self.master.bus.take
-        for gather, inbuf, push, step, pull, _ in self.ports:
+        for gather, inbuf, run, _ in self.ports:
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
-                push()
-            step(t, h)
-            pull()
+            run(t, h)
         self.master.check(t + h)
 
 

@@ -179,7 +179,12 @@ def _hot_functions(unzipdir: Path, md, dll):
     set_real, get_real, do_step = lib["fmi2SetReal"], lib["fmi2GetReal"], lib["fmi2DoStep"]
     set_real.restype = get_real.restype = dll.fmi2SetReal.restype
     do_step.argtypes, do_step.restype = dll.fmi2DoStep.argtypes, dll.fmi2DoStep.restype
-    return set_real, get_real, do_step
+    try:  # our native loader's one call for the three of a step (cosim/native/loader.c)
+        exchange = lib["flexrobot_fmi2Exchange"]
+        exchange.restype = dll.fmi2DoStep.restype
+    except AttributeError:
+        exchange = None
+    return set_real, get_real, do_step, exchange
 
 
 class FMUComponent:
@@ -301,7 +306,7 @@ class FMUComponent:
                     "installed here?)") if md.coSimulation.needsExecutionTool else ""
             raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
                                  + (f": {detail}" if detail else "") + tool) from exc
-        self._raw_set, self._raw_get, self._raw_step = _hot_functions(self.unzipdir, md, self.fmu.dll)
+        self._raw_set, self._raw_get, self._raw_step, self._raw_exchange = _hot_functions(self.unzipdir, md, self.fmu.dll)
         self._comp = self.fmu.component
         self._ctypes_comp = ctypes.c_void_p(self._comp)
         self._no_set_prior = fmi2.fmi2True  #: until a saved state may be set again (get_state)
@@ -329,6 +334,27 @@ class FMUComponent:
         out_vrs, out_n, _ = _raw_args([self._vars[n].valueReference for n in outputs])
         self._get_args = (comp, out_vrs, out_n, out.ctypes.data_as(ctypes.POINTER(fmi2.fmi2Real)))
         return np.ctypeslib.as_array(in_vals) if n_in else inbuf
+
+    def stepper(self):
+        """push_inputs, do_step and pull_outputs in one call into the FMU, where its binary is our
+        native loader and every connected value is Real; else None."""
+        if not self._fast or self._raw_exchange is None:
+            return None
+        exchange, (comp, in_vrs, in_n, in_vals), (_, out_vrs, out_n, out) = \
+            self._raw_exchange, self._set_args, self._get_args
+        step, failed = (fmi2.fmi2Real * 2)(), ctypes.c_int()
+        where, calls = ctypes.byref(failed), ("setReal", "doStep", "getReal")
+
+        def run(t: float, h: float) -> None:
+            self._t = t
+            if self._dead:
+                self._alive("doStep")
+            step[0], step[1] = t, h
+            status = exchange(comp, in_vrs, in_n, in_vals, step, self._no_set_prior, out_vrs, out_n, out, where)
+            if status > 1:
+                self._status(calls[failed.value], status)
+
+        return run
 
     def push_inputs(self) -> None:
         if not self._fast:

@@ -79,6 +79,25 @@ class UnitComponent:
             unit.refresh_outputs()
         unit.y.take(self._outputs, out=self._out, mode="clip")
 
+    def stepper(self):
+        """do_step alone, where the inputs are the unit's own array and it computes straight into
+        the bus (push_inputs and pull_outputs then have nothing to do after initialization: the
+        steps' common case); else None."""
+        if self._inputs is not None or self._outputs is not None:
+            return None
+        unit, step, name = self.unit, self._step, self.name
+
+        def run(t: float, h: float) -> None:
+            try:
+                step(t, h)
+            except UnitError as exc:
+                raise ComponentError(name, t, str(exc)) from exc
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+                raise ComponentError(name, t, f"{type(exc).__name__}: {exc}") from exc
+            unit.time = t + h
+
+        return run
+
     def exit_initialization(self) -> None:
         self._initializing = False
         try:

@@ -59,6 +59,8 @@ class Component(Protocol):
     def exit_initialization(self) -> None: ...
     def do_step(self, t: float, h: float) -> None: ...
     def get(self, names: list) -> list: ...
+    # optional: push_inputs, do_step and pull_outputs of a step in one callable (t, h), or None
+    def stepper(self): ...
     def set(self, names: list, values: list) -> None: ...
     def terminate(self) -> None: ...
     # for iterative coupling only:
@@ -111,6 +113,26 @@ class _Port:
     outputs: list  #: the names of those outputs
     sources: list  #: (input position, bus position, source component) for partial gathers
     strings: list  #: its String input connections, copied one by one
+
+
+def _stepper(port: _Port):
+    """(t, h) -> None: set the component's gathered inputs (if it has connected inputs), step it,
+    write its outputs into the bus: its own stepper where it has one, else its three calls."""
+    comp = port.comp
+    run = comp.stepper() if hasattr(comp, "stepper") else None
+    if run is not None:
+        return run
+    push, step, pull = comp.push_inputs, comp.do_step, comp.pull_outputs
+    if port.gather is None:
+        def run(t, h):
+            step(t, h)
+            pull()
+    else:
+        def run(t, h):
+            push()
+            step(t, h)
+            pull()
+    return run
 
 
 class Master:
@@ -201,8 +223,7 @@ class Master:
             self._ports[n] = _Port(n, comp, gather, inbuf, out, outputs[n], sources, strings)
         self._sequence = [self._ports[n] for n in self.order]
         # the algorithm's view of each component, in order: no lookups per step
-        self.algorithm.bind(self, [(p.gather, p.inbuf, p.comp.push_inputs, p.comp.do_step,
-                                    p.comp.pull_outputs, p.strings) for p in self._sequence])
+        self.algorithm.bind(self, [(p.gather, p.inbuf, _stepper(p), p.strings) for p in self._sequence])
 
     def _push(self, port: _Port, done=None) -> None:
         """Gather a component's inputs from the bus (only those whose source is in ``done``, if
@@ -263,7 +284,7 @@ class Master:
         self.n_steps = n_steps = int(round((t_end - t0) / h))
         result = RunResult(t_end=t0, recording=self.recorder.recording if self.recorder else None)
         wall = time.perf_counter()
-        t, phase = t0, "setup"
+        phase, done = "setup", 0  #: done: the steps taken
         observers = self.observers
         try:
             for name in self.init_order:
@@ -274,14 +295,12 @@ class Master:
             for obs in observers:
                 obs.initialized(self, t0)
             phase = "step"
-            step = self.algorithm.step
+            step, t = self.algorithm.step, t0
             for k in range(n_steps):
-                t = t0 + k * h
                 step(t, h)
-                result.steps = k + 1
-                result.t_end = t0 + (k + 1) * h
+                done, t = k + 1, t0 + (k + 1) * h
                 for obs in observers:
-                    obs.step_complete(self, k, result.t_end)
+                    obs.step_complete(self, k, t)
             result.completed = True
             result.stop_reason = "reached stop time"
         except ComponentError as exc:
@@ -290,6 +309,7 @@ class Master:
         except CosimError as exc:
             result.stop_reason = f"{phase}: {exc}"
         finally:
+            result.steps, result.t_end = done, t0 + done * h
             for comp in self.components.values():
                 try:
                     comp.terminate()

@@ -686,6 +686,27 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     return status;
 }
 
+/* A co-simulation step of an instance in one call, for flexrobot's master (every other host makes
+ * the three calls): fmi2SetReal of the inputs (none when n_in is 0), fmi2DoStep from step[0] over
+ * step[1], fmi2GetReal of the outputs (none when n_out is 0), stopping at the first call that
+ * answers worse than fmi2Warning. Returns the worst status, and in *failed which call answered
+ * it (0 set, 1 step, 2 get). One crossing into the FMU instead of three: what each call does and
+ * answers is unchanged. */
+__attribute__((visibility("default")))
+fmi2Status flexrobot_fmi2Exchange(fmi2Component c, const fmi2ValueReference in_vr[], size_t n_in,
+                                  const fmi2Real in[], const fmi2Real step[2], fmi2Boolean no_prior,
+                                  const fmi2ValueReference out_vr[], size_t n_out, fmi2Real out[], int *failed) {
+    fmi2Status worst = fmi2OK, status;
+    *failed = 0;
+    if (n_in && (worst = fmi2SetReal(c, in_vr, n_in, in)) > fmi2Warning) return worst;
+    *failed = 1;
+    if ((status = fmi2DoStep(c, step[0], step[1], no_prior)) > worst) worst = status;
+    if (worst > fmi2Warning) return worst;
+    *failed = 2;
+    if (n_out && (status = fmi2GetReal(c, out_vr, n_out, out)) > worst) worst = status;
+    return worst;
+}
+
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
     Instance *inst = usable(c);
     if (!inst) return fmi2Error;

@@ -3,9 +3,9 @@ fixed-step master needs).
 
 The master wires the components to its bus and calls the algorithm's :meth:`~Algorithm.bind` once,
 with the components' *ports* in the algorithm's order: for each component, ``(gather, inbuf,
-push, step, pull, strings)``: the bus positions of its connected inputs (or None), the array they
-are gathered into before ``push()``, its ``do_step``, its ``pull_outputs`` and its String input
-connections; ``master.bus`` is the bus, ``master.copy_strings(connections)`` copies String
+run, strings)``: the bus positions of its connected inputs (or None), the array they are
+gathered into, ``run(t, h)``, which sets those inputs, steps the component from t over h and
+writes its outputs into the bus, and its String input connections; ``master.bus`` is the bus, ``master.copy_strings(connections)`` copies String
 values, ``master.check(t)`` raises ComponentError for the first non-finite output. Then every
 macro step is one :meth:`~Algorithm.step`.
 

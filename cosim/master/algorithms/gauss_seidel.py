@@ -25,12 +25,10 @@ class GaussSeidel(Algorithm):
     def step(self, t: float, h: float) -> None:
         take = self.master.bus.take  # mode "clip": the indices are valid, and numpy copies no buffer
         copy_strings = self.master.copy_strings
-        for gather, inbuf, push, step, pull, strings in self.ports:
+        for gather, inbuf, run, strings in self.ports:
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
-                push()
             if strings:
                 copy_strings(strings)
-            step(t, h)
-            pull()
+            run(t, h)
         self.master.check(t + h)

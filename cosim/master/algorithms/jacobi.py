@@ -1,6 +1,7 @@
 """Jacobi, the fixed-step algorithm of libcosim and ecos: every input is gathered first, then
-every component steps, then every output is read. Every component so steps on the outputs of the
-previous step: a sampler's output reaches its destination one step late (delay 1), a state
+every component steps (its gathered inputs set, its outputs written into the bus as it ends:
+no component reads the bus before all have stepped). Every component so steps on the outputs of
+the previous step: a sampler's output reaches its destination one step late (delay 1), a state
 component's at t_k (delay 0). No order is needed, and any graph runs; the plan's order only
 decides which component is named first when several fail."""
 
@@ -22,14 +23,11 @@ class Jacobi(Algorithm):
     def step(self, t: float, h: float) -> None:
         take = self.master.bus.take
         copy_strings = self.master.copy_strings
-        for gather, inbuf, push, _, _, strings in self.ports:
+        for gather, inbuf, _, strings in self.ports:
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
-                push()
             if strings:
                 copy_strings(strings)
-        for _, _, _, step, _, _ in self.ports:
-            step(t, h)
-        for _, _, _, _, pull, _ in self.ports:
-            pull()
+        for _, _, run, _ in self.ports:
+            run(t, h)
         self.master.check(t + h)
