@@ -36,7 +36,7 @@ from flexrobot.cosim import Master, ensure_fmus, make_components
 from flexrobot.robot import export_ssp, load_scenario, run_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper-ilrci.toml"
-GOALS = {"direct": 0.4, "fmpy": 1.0}  #: s of master wall time for the 20 s paper scenario
+GOALS = {"direct": 0.2, "fmpy": 0.5}  #: s of master wall time for the 20 s paper scenario
 ENGINES = {"direct": "direct", "fmpy": "FMUs (fmpy)"}
 MARK = "libcosim-seconds"  #: the worker's line among what the FMUs print
 
@@ -61,7 +61,7 @@ def whole_runs(overrides, repeat, fmu_dir, full):
         goal = f"   (goal <= {GOALS[engine]} s)" if full else ""
         print(f"   {label:14s} {wall:7.3f} s  {wall / steps * 1e6:6.1f} us per step{goal}")
     added = (per_step["fmpy"] - per_step["direct"]) * 1e6
-    print(f"   the three FMUs add {added:.1f} us per step ({added / 3:.1f} per FMU; goal <= 15 for all three)")
+    print(f"   the three FMUs add {added:.1f} us per step ({added / 3:.1f} per FMU; goal <= 10 for all three)")
     return per_step
 
 
@@ -165,7 +165,7 @@ def master_overhead(overrides, repeat):
         r = m.run(sc.start_time, sc.stop_time, sc.step_size, {})
         best = min(best, r.wall_time_s)
     print(f"3. the master's own overhead (do-nothing components, the same wiring and recording): "
-          f"{best / sc.n_steps * 1e6:.2f} us per step (goal <= 4)")
+          f"{best / sc.n_steps * 1e6:.2f} us per step (goal <= 2)")
 
 
 def libcosim_worker(ssp: str, n_steps: int) -> None:

@@ -16,7 +16,7 @@ BENCH = Path(__file__).resolve().parent.parent / "bench"
     ("integrators.py --closed-loop", ["rk6, 1 per 1 ms", "vern7, 1 per 1 ms", "dop853, 1 per 1 ms",
                                       "dopri5, rtol 1e-09", "rk6 - dopri5: final error by at most"]),
     ("bench_cosim.py", ["1. the paper scenario", "the three FMUs add", "2. where a macro step goes",
-                        "plant step", "fast exchange", "recording", "3. the master's own overhead",
+                        "plant step", "slow gather", "recording", "3. the master's own overhead",
                         "4. libcosim and our master", "libcosim", "x faster"]),
     ("bench_fmi3.py", ["1. the paper scenario", "FMI 2.0 FMUs", "FMI 3.0 FMUs", "with the loader",
                        "pythonfmu3 alone", "3. Model Exchange", "CVode rtol 1e-12", "4. 1 fresh processes",

@@ -315,6 +315,7 @@ def test_libcosim_differs_only_by_its_nanosecond_clock(paper_ssp, tools, fmu_dir
             t_k, t_next = k * step_ns / 1e9, (k + 1) * step_ns / 1e9
             _step(t_k, t_next - t_k)
         comp.do_step = do_step
+        comp.stepper = lambda: None  # the master's three calls, through the do_step above
     master = Master(comps, scenario.connections, algorithm="jacobi", initialization="simultaneous",
                     record=RECORD)
     result = master.run(0.0, STOP, H, {n: s.parameters for n, s in scenario.components.items()})

@@ -101,6 +101,7 @@ class FMU3Component(FMUComponent):
         # would cost as much as the step of a controller)
         self._raw_set, self._raw_get, self._raw_step = lib["fmi3SetFloat64"], lib["fmi3GetFloat64"], lib["fmi3DoStep"]
         self._raw_set.restype = self._raw_get.restype = self._raw_step.restype = fmi3.fmi3Status
+        self._raw_exchange = None  # the loader's one-call step is FMI 2.0's (see FMUComponent.stepper)
         self._comp = self.fmu.component
         self._ctypes_comp = ctypes.c_void_p(self._comp)
         self._event, self._terminate, self._early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
