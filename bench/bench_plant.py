@@ -75,42 +75,27 @@ def _outputs_loop(x, p, G, n):
 
 
 @njit(cache=True)
-def _fixed_loop(rk6, x, u, p, G, h, substeps, n):
-    """n macro steps of h with rk6 (or rk4) inside compiled code from x; returns the last state."""
+def _kernel_loop(kernel, x, u, h, work, n):
+    """n macro steps of h with an integrator's kernel inside compiled code from x; returns the
+    last state and the right-hand sides evaluated (dopri5 counts them in its work array)."""
     x = x.copy()
+    evaluations = 0.0
     for _ in range(n):
-        if rk6:
-            integrate._rk6(x, u, p, G, h, substeps, x)
-        else:
-            integrate._rk4(x, u, p, G, h, substeps, x)
-    return x
-
-
-@njit(cache=True)
-def _dopri5_loop(x, u, p, G, h, rtol, atol, n, A, B, E):
-    """n macro steps of h with dopri5 inside compiled code; returns (state, RHS evaluations)."""
-    dt = 1e-4
-    evaluations = 0
-    for _ in range(n):
-        x, dt, e, _ = integrate._dopri5(x, u, p, G, h, rtol, atol, dt, 100_000, A, B, E)
-        evaluations += e
+        kernel(x, u, h, work)
+        evaluations += work[integrate.W_SET + integrate.S_EVALUATIONS]
     return x, evaluations
 
 
 def kernel_macro_step(settings, n, repeat):
     """(us per macro step inside compiled code, RHS evaluations per macro step) over n steps."""
     integ = plant.Integrator(**settings)
-    p, G = P.packed, P.gram
+    _kernel_loop(integ.kernel, X0, U, H, plant.Integrator(**settings).work, 1)
+    wall = best_of(repeat, lambda: _kernel_loop(integ.kernel, X0, U, H,
+                                                plant.Integrator(**settings).work, n))
     if integ.method == "dopri5":
-        args = (X0, U, p, G, H, integ.rtol, integ.atol, n, integrate._A, integrate._B, integrate._E)
-        _dopri5_loop(*args[:7], 1, *args[8:])
-        wall = best_of(repeat, lambda: _dopri5_loop(*args))
-        return wall / n * 1e6, _dopri5_loop(*args)[1] / n
-    rk6 = integ.method == "rk6"
-    substeps = integrate._substeps(H, integ.rk6_max_substep if rk6 else integ.max_substep)
-    _fixed_loop(rk6, X0, U, p, G, H, substeps, 1)
-    wall = best_of(repeat, lambda: _fixed_loop(rk6, X0, U, p, G, H, substeps, n))
-    return wall / n * 1e6, (7 if rk6 else 4) * substeps
+        return wall / n * 1e6, _kernel_loop(integ.kernel, X0, U, H, integ.work, n)[1] / n
+    max_substep = integ.rk6_max_substep if integ.method == "rk6" else integ.max_substep
+    return wall / n * 1e6, (7 if integ.method == "rk6" else 4) * integrate._substeps(H, max_substep)
 
 
 def python_macro_step(settings, n, repeat):

@@ -4,11 +4,13 @@
 
 Loads ``plant/model.py`` and ``plant/params.py`` of revision REV (a commit, branch or tag of this
 repository) as a separate package and evaluates both versions on N random states and inputs (the
-distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``,
-``mass_matrix``, ``coriolis_vector`` and the plant unit's derived outputs ``_outputs``. Prints,
+distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``, the
+work-array kernel ``_derivative`` of this tree with one work array for all the states (as an
+integrator calls it), ``mass_matrix``, ``coriolis_vector``, ``coriolis_matrix`` and the plant
+unit's derived outputs ``_outputs``. Prints,
 for each, the number of states where they differ and the largest difference in units in the
 last place (ulp) of the larger value. A change of the right-hand side that is meant to keep the
-arithmetic prints 0 differences for the first three. With ``--time``, also the cost of one
+arithmetic prints 0 differences for all but the last. With ``--time``, also the cost of one
 right-hand side in both versions, inside compiled code and as state_derivative from Python (best
 of 20 loops of 20 000 calls).
 """
@@ -40,7 +42,7 @@ def load_revision(rev: str, where: Path):
     for f in ("model.py", "params.py"):
         text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:plant/{f}"], check=True,
                               capture_output=True, text=True).stdout
-        (pkg / f).write_text(text)
+        (pkg / f).write_text(text.replace("from ..", "from flexrobot."))  # outside the package
     sys.path.insert(0, str(where))
     return importlib.import_module(name + ".model")
 
@@ -123,16 +125,21 @@ def main(argv=None):
         assert np.array_equal(p_old, P.packed) and np.array_equal(G_old, P.gram)
         rng = np.random.default_rng(20200101)
         out_new, out_old = np.empty(5), np.empty(5)
-        stats = {name: [0, 0.0] for name in ("state_derivative", "mass_matrix", "coriolis_vector",
-                                             "_outputs")}
+        stats = {name: [0, 0.0] for name in ("state_derivative", "_derivative, reused", "mass_matrix",
+                                             "coriolis_vector", "coriolis_matrix", "_outputs")}
+        ws, dx = model._workspace(), np.empty(model.N_X)
         for _ in range(args.states):
             x, u = random_input(rng)
             model._outputs(x, P.packed, P.gram, out_new)
             old._outputs(x, p_old, G_old, out_old)
+            model._derivative(x, u, P.packed, P.gram, dx, ws)
+            reference = old.state_derivative(0.0, x, u, P_old)
             pairs = {
-                "state_derivative": (plant.state_derivative(0.0, x, u), old.state_derivative(0.0, x, u, P_old)),
+                "state_derivative": (plant.state_derivative(0.0, x, u), reference),
+                "_derivative, reused": (dx, reference),
                 "mass_matrix": (plant.mass_matrix(x), old.mass_matrix(x, P_old)),
                 "coriolis_vector": (plant.coriolis_vector(x), old.coriolis_vector(x, P_old)),
+                "coriolis_matrix": (plant.coriolis_matrix(x), old.coriolis_matrix(x, P_old)),
                 "_outputs": (out_new, out_old),
             }
             for name, (a, b) in pairs.items():
@@ -141,7 +148,7 @@ def main(argv=None):
                     stats[name][1] = max(stats[name][1], ulps(a, b))
         print(f"this tree against {args.rev}, {args.states} random states:")
         for name, (n, worst) in stats.items():
-            print(f"   {name:17s} differs at {n:5d} states, by at most {worst:g} ulp")
+            print(f"   {name:19s} differs at {n:5d} states, by at most {worst:g} ulp")
         if args.time:
             x, u = random_input(rng)
             print("one right-hand side, us per call:   in the kernel   from Python")

@@ -173,16 +173,16 @@ def _erk_run(x0, u, p, G, h, steps, n, A, b):
 
 
 @njit(cache=True)
-def _dopri5_run(x0, u, p, G, h, steps, rtol, atol, A, B, E):
-    """The states at 0, h, ..., steps h with the adaptive dopri5, and its RHS evaluations."""
+def _dopri5_run(x0, u, h, steps, work):
+    """The states at 0, h, ..., steps h with the adaptive dopri5 (work: its integrator's work
+    array), and its RHS evaluations."""
     out = np.empty((steps + 1, model.N_X))
     out[0] = x0
-    dt = 1e-4
-    evaluations = 0
+    evaluations = 0.0
     for k in range(steps):
-        out[k + 1], dt, e, _ = integrate._dopri5(out[k], u, p, G, h, rtol, atol, dt, 100_000,
-                                                 A, B, E)
-        evaluations += e
+        out[k + 1] = out[k]
+        integrate._dopri5(out[k + 1], u, h, work)
+        evaluations += work[integrate.W_SET + integrate.S_EVALUATIONS]
     return out, evaluations
 
 
@@ -217,9 +217,11 @@ def open_loop(t_end, cost_steps, repeat):
             print(f"   {label:22s} {order:5d} {limit:9.3f} {growth:9.1e} {n * len(b):8d} "
                   f"{wall / cost_steps * 1e6:8.2f} {err:9.1e} {dE:9.1e}")
     for rtol, atol in ((1e-9, 1e-12), (1e-7, 1e-10)):
-        args = (rtol, atol, integrate._A, integrate._B, integrate._E)
-        X, evaluations = _dopri5_run(X0, U, p, G, H, steps, *args)
-        wall = best_of(repeat, lambda: _dopri5_run(X0, U, p, G, H, cost_steps, *args))
+        def work():
+            return plant.Integrator(method="dopri5", rtol=rtol, atol=atol).work
+
+        X, evaluations = _dopri5_run(X0, U, H, steps, work())
+        wall = best_of(repeat, lambda: _dopri5_run(X0, U, H, cost_steps, work()))
         err, dE = error_and_drift(X, ref)
         label = f"dopri5, rtol {rtol:g}"
         print(f"   {label:22s} {5:5d} {'':9s} {'':9s} {evaluations / steps:8.1f} "

@@ -30,14 +30,14 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from ..contract import IntegrationError, ParameterError
 from .declaration import METHODS, check_integrator
-from .model import N_X, _derivative, _workspace
+from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _views
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Dormand-Prince 5(4) tableau.
@@ -116,15 +116,60 @@ def order_condition(A, b, tree) -> float:
     return gamma(tree) * (b @ weights(tree)) - 1.0
 
 
+# The work array of an integrator: one float array for everything its kernels use besides the state
+# and the input, so that a step allocates nothing and a call from Python passes few arguments
+# (numba types every argument at every call). Its layout: the plant's constants p (PlantParams.packed)
+# and G (8x8), the settings, the stages K (7 x 20), the state y being advanced, two scratch states
+# and the right-hand side's work array (model._views).
+W_P = 0
+W_G = W_P + N_P
+W_SET = W_G + 64  #: settings, in this order:
+S_SUBSTEP, S_RTOL, S_ATOL, S_DT, S_MAX_STEPS, S_EVALUATIONS = range(6)
+W_K = W_SET + 6
+W_Y = W_K + 7 * N_X
+W_TMP = W_Y + N_X
+W_NEW = W_TMP + N_X
+W_RHS = W_NEW + N_X
+W_SIZE = W_RHS + WS_SIZE
+
+
 @njit(cache=True)
-def _rk4(x, u, p, G, h, n, out):
-    """n classical RK4 steps of size h/n from x with u held into out (which may be x: it is
-    written only when the state stays finite); returns the status."""
+def _split(w):
+    """The views of the work array w: (p, G, settings, K, y, tmp, ynew, the right-hand side's
+    work arrays)."""
+    return (w[W_P:W_G], w[W_G:W_SET].reshape((8, 8)), w[W_SET:W_K], w[W_K:W_Y].reshape((7, N_X)),
+            w[W_Y:W_TMP], w[W_TMP:W_NEW], w[W_NEW:W_RHS], _views(w[W_RHS:W_SIZE]))
+
+
+@njit(cache=True)
+def _substeps(h, max_substep):
+    """The number of equal substeps no longer than max_substep that make up a step of h."""
+    return max(1, math.ceil(h / max_substep * (1 - 1e-12)))
+
+
+@njit(cache=True)
+def _finish(x, y):
+    """x[:N_X] = y if y is finite (the step succeeded); the status."""
+    for i in range(N_X):
+        if not math.isfinite(y[i]):
+            return STATUS_NONFINITE
+    x[:N_X] = y
+    return STATUS_OK
+
+
+# The kernels advance the state x[:N_X] in place over h with the input u held: x is written only
+# when the new state is finite. They return the status; w is the integrator's work array.
+_KERNEL = "int64(float64[::1], float64[::1], float64, float64[::1])"
+
+
+@njit(_KERNEL, cache=True)
+def _rk4(x, u, h, w):
+    """Classical RK4 steps of at most the substep setting."""
+    p, G, settings, K, y, tmp, _, ws = _split(w)
+    n = _substeps(h, settings[S_SUBSTEP])
     dt = h / n
-    k1, k2, k3, k4 = np.empty(N_X), np.empty(N_X), np.empty(N_X), np.empty(N_X)
-    y = x.copy()
-    tmp = np.empty(N_X)
-    ws = _workspace()
+    k1, k2, k3, k4 = K[0], K[1], K[2], K[3]
+    y[:] = x[:N_X]
     for _ in range(n):
         _derivative(y, u, p, G, k1, ws)
         for i in range(N_X):
@@ -141,19 +186,16 @@ def _rk4(x, u, p, G, h, n, out):
         for i in range(N_X):
             if not math.isfinite(y[i]):
                 return STATUS_NONFINITE
-    out[:] = y
-    return STATUS_OK
+    return _finish(x, y)
 
 
-@njit(cache=True)
-def _rk6(x, u, p, G, h, n, out):
-    """n steps of the sixth-order formula (_RK6_A, _RK6_B) of size h/n from x with u held into
-    out (which may be x: it is written only when the state stays finite); returns the status."""
+@njit(_KERNEL, cache=True)
+def _rk6(x, u, h, w):
+    """Steps of the sixth-order formula (_RK6_A, _RK6_B) of at most the substep setting."""
+    p, G, settings, K, y, tmp, _, ws = _split(w)
+    n = _substeps(h, settings[S_SUBSTEP])
     dt = h / n
-    K = np.empty((7, N_X))
-    y = x.copy()
-    tmp = np.empty(N_X)
-    ws = _workspace()
+    y[:] = x[:N_X]
     for _ in range(n):
         _derivative(y, u, p, G, K[0], ws)
         for s in range(1, 7):
@@ -171,26 +213,21 @@ def _rk6(x, u, p, G, h, n, out):
         for i in range(N_X):
             if not math.isfinite(y[i]):
                 return STATUS_NONFINITE
-    out[:] = y
-    return STATUS_OK
+    return _finish(x, y)
 
 
-@njit(cache=True)
-def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
-    """Adaptive Dormand-Prince 5(4) over [0, h] from x with u held, first trial step dt.
-
-    Returns (x_new, dt_next, right-hand-side evaluations, status).
-    """
-    K = np.empty((7, N_X))
-    y = x.copy()
-    tmp = np.empty(N_X)
-    ynew = np.empty(N_X)
-    ws = _workspace()
+@njit(_KERNEL, cache=True)
+def _dopri5(x, u, h, w):
+    """Adaptive Dormand-Prince 5(4) over [0, h], first trial step the dt setting, which receives
+    the next one; the evaluations setting receives the number of right-hand sides."""
+    p, G, settings, K, y, tmp, ynew, ws = _split(w)
+    rtol, atol, dt = settings[S_RTOL], settings[S_ATOL], settings[S_DT]
+    y[:] = x[:N_X]
     t = 0.0
     evaluations = 1
     dt = min(dt, h)
     _derivative(y, u, p, G, K[0], ws)
-    for _ in range(max_steps):
+    for _ in range(int(settings[S_MAX_STEPS])):
         last = t + dt >= h * (1.0 - 1e-12)
         if last:
             dt = h - t
@@ -198,7 +235,7 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
             for i in range(N_X):
                 acc = y[i]
                 for j in range(s):
-                    acc += dt * A[s, j] * K[j, i]
+                    acc += dt * _A[s, j] * K[j, i]
                 tmp[i] = acc
             _derivative(tmp, u, p, G, K[s], ws)
         evaluations += 6
@@ -207,14 +244,14 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
             acc = y[i]
             e = 0.0
             for j in range(7):
-                acc += dt * B[j] * K[j, i]
-                e += dt * E[j] * K[j, i]
+                acc += dt * _B[j] * K[j, i]
+                e += dt * _E[j] * K[j, i]
             ynew[i] = acc
             sc = atol + rtol * max(abs(y[i]), abs(acc))
             err += (e / sc) ** 2
         err = math.sqrt(err / N_X)
         if not math.isfinite(err):
-            return y, dt, evaluations, STATUS_NONFINITE
+            return STATUS_NONFINITE
         if err <= 1.0:
             t = h if last else t + dt
             y[:] = ynew
@@ -222,11 +259,25 @@ def _dopri5(x, u, p, G, h, rtol, atol, dt, max_steps, A, B, E):
             factor = 5.0 if err == 0.0 else min(5.0, 0.9 * err ** -0.2)
             dt_next = dt * factor
             if last:
-                return y, max(dt_next, dt), evaluations, STATUS_OK
+                settings[S_DT] = max(dt_next, dt)
+                settings[S_EVALUATIONS] = evaluations
+                x[:N_X] = y
+                return STATUS_OK
             dt = dt_next
         else:
             dt *= max(0.2, 0.9 * err ** -0.2)
-    return y, dt, evaluations, STATUS_STEP_LIMIT
+    return STATUS_STEP_LIMIT
+
+
+_KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
+
+
+@njit("void(float64[::1], float64[::1])", cache=True)
+def derived_outputs(y, w):
+    """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model._outputs), with
+    the constants and work arrays of the integrator's work array w."""
+    p, G, _, _, _, _, _, ws = _split(w)
+    _outputs_into(y, p, G, y[N_X:], ws)
 
 
 @dataclass
@@ -235,8 +286,9 @@ class Integrator:
 
     ``method`` is one of METHODS; ``rtol`` and ``atol`` are the tolerances of ``"dopri5"``,
     ``max_substep`` (s) the largest substep of ``"rk4"``, ``rk6_max_substep`` (s) that of
-    ``"rk6"``. ``dt`` is the trial step size of ``"dopri5"`` carried between calls; it is state:
-    save and restore it with the plant state for a bitwise reproducible rollback.
+    ``"rk6"``. ``dt`` is the first trial step size of ``"dopri5"``; the trial step it carries
+    from one call to the next is state, kept in the work array ``work`` with the settings (save
+    and restore the integrator with the plant state for a bitwise reproducible rollback).
     """
 
     params: PlantParams = DEFAULT_PARAMS
@@ -247,44 +299,39 @@ class Integrator:
     rk6_max_substep: float = 1e-3
     max_steps: int = 100_000
     dt: float = 1e-4
-    _h: float = field(default=0.0, init=False, repr=False, compare=False)
-    _n: int = field(default=1, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_integrator(self.method, self.rtol, self.atol, self.max_substep, self.rk6_max_substep)
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError(f"dt = {self.dt!r} must be a finite positive number", "dt")
+        P = self.params
+        #: the work array of the kernel (the layout above; zeros where the kernels rely on them)
+        self.work = w = np.zeros(W_SIZE)
+        w[W_P:W_G], w[W_G:W_SET] = P.packed, P.gram.ravel()
+        substep = self.rk6_max_substep if self.method == "rk6" else self.max_substep
+        w[W_SET:W_SET + 5] = substep, self.rtol, self.atol, self.dt, self.max_steps
+        #: kernel(x, u, h, work) -> status: the compiled step, x advanced in place
+        self.kernel = _KERNELS[self.method]
 
     def advance(self, x, u, h: float, out=None) -> np.ndarray:
         """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds,
         into out if given (which may be x itself: it is written only when the step succeeds)."""
-        x = np.asarray(x, dtype=float)
-        u = np.asarray(u, dtype=float)
+        y = np.array(x, dtype=float)
+        if y.shape != (N_X,):
+            raise ValueError(f"state must have {N_X} entries, got shape {y.shape}")
+        self.check(self.kernel(y, np.ascontiguousarray(u, dtype=float), float(h), self.work))
         if out is None:
-            out = np.empty(N_X)
-        P = self.params
-        if self.method == "rk6":
-            if h != self._h:  # the substeps of the last step size, kept: the hot path
-                self._h, self._n = h, _substeps(h, self.rk6_max_substep)
-            status = _rk6(x, u, P.packed, P.gram, h, self._n, out)
-        elif self.method == "rk4":
-            status = _rk4(x, u, P.packed, P.gram, h, _substeps(h, self.max_substep), out)
-        else:
-            y, dt, _, status = _dopri5(x, u, P.packed, P.gram, h, self.rtol, self.atol,
-                                       self.dt, self.max_steps, _A, _B, _E)
-            if status == STATUS_OK:
-                out[:], self.dt = y, dt
+            return y
+        out[:] = y
+        return out
+
+    def check(self, status: int) -> None:
+        """IntegrationError for a kernel's status other than STATUS_OK."""
         if status == STATUS_NONFINITE:
             raise IntegrationError("the plant state became non-finite (the simulation diverged)")
         if status == STATUS_STEP_LIMIT:
             raise IntegrationError(
                 f"the integrator needed more than {self.max_steps} steps for one communication step")
-        return out
-
-
-def _substeps(h: float, max_substep: float) -> int:
-    """The number of equal substeps no longer than max_substep that make up a step of h."""
-    return max(1, math.ceil(h / max_substep * (1 - 1e-12)))
 
 
 def simulate(x0, u, t_end: float, h: float, integrator: Integrator | None = None) -> np.ndarray:

@@ -47,13 +47,14 @@ P_L0, P_L1, P_J0, P_KB, P_KD, P_KM, P_JM, P_L2, P_M, P_W = 0, 1, 2, 3, 4, 8, 10,
 
 N_Q = 10  # generalized coordinates
 N_X = 20  # state
+N_P = P_W + 8  # entries of PlantParams.packed
 
 
 # ---- compiled kernels --------------------------------------------------------------------------
 #
-# The right-hand side allocates nothing: it works in the arrays of _workspace(), which the caller
-# allocates once per integration step (or once per call of the plain interface). Its parts are
-# inlined into it (inline="always"), which saves the calls' overhead at this size.
+# The right-hand side allocates nothing: it works in the views of one float array (_views), which
+# an integrator allocates once (its work array) and the plain interface once per call. Its parts
+# are inlined into it (inline="always"), which saves the calls' overhead at this size.
 #
 # Structure of J = dc/dq (and of dJ/dt, which has the same zeros): column k is zero outside the
 # rows of the coefficients _J_FIRST[k] <= n < _J_END[k] (rows 2n, 2n+1). Coefficient c_n = s u(th),
@@ -64,21 +65,39 @@ _J_FIRST = (0, 0, 1, 5, 2, 3, 6, 7)
 _J_END = (5, 8, 8, 8, 3, 4, 7, 8)
 # The products J^T (G (x) I_2) J below skip the rows outside these ranges; within them they add
 # the same terms in the same order as the dense sums (a skipped term is an exact zero), so they
-# give the same numbers, bit for bit.
+# give the same numbers, bit for bit. J and dJ/dt are kept transposed (Jt[k] is column k, whose
+# rows the sums run over contiguously); the kinematics writes only their nonzero entries, so the
+# zeros of a work array stay zeros from its allocation. Every sum starts from +0.0, so the sign of
+# a zero entry never reaches a result.
+
+#: the work arrays of the right-hand side in one float array: (name, shape), in order
+_WS_LAYOUT = (("y", (16,)), ("Jt", (8, 16)), ("Jdt", (8, 16)), ("GJt", (8, 16)), ("a", (16,)),
+              ("D", (8, 8)), ("h", (8,)), ("r", (8,)), ("L", (8, 8)))
+WS_SIZE = 16 + 3 * 128 + 16 + 64 + 8 + 8 + 64  #: floats of a right-hand side's work array
+
+
+@njit(cache=True)
+def _views(w):
+    """The work arrays of the right-hand side as views of w (WS_SIZE floats, zeros when
+    allocated): y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16),
+    GJt = ((G (x) I_2) J)^T (8x16), a = (dJ/dt) dq (16), D (8x8), h (8), r (8: the right-hand
+    side of eq. 9, then ddq_bojd) and L (8x8: the Cholesky factor of D)."""
+    return (w[0:16], w[16:144].reshape((8, 16)), w[144:272].reshape((8, 16)),
+            w[272:400].reshape((8, 16)), w[400:416], w[416:480].reshape((8, 8)), w[480:488],
+            w[488:496], w[496:560].reshape((8, 8)))
 
 
 @njit(cache=True)
 def _workspace():
-    """The work arrays of the right-hand side: y = c(q) (16), J = dc/dq (16x8), dJ/dt (16x8),
-    (G (x) I_2) J (16x8), a = (dJ/dt) dq (16), D (8x8), h (8), r (8: the right-hand side of
-    eq. 9, then ddq_bojd) and L (8x8: the Cholesky factor of D)."""
-    return (np.empty(16), np.empty((16, 8)), np.empty((16, 8)), np.empty((16, 8)), np.empty(16),
-            np.empty((8, 8)), np.empty(8), np.empty(8), np.empty((8, 8)))
+    """A new work array of the right-hand side, as its views (_views)."""
+    return _views(np.zeros(WS_SIZE))
 
 
-@njit(cache=True)
-def _term(y, J, Jd, n, s, ds, s_col, ux, uy, n_ang, om):
-    """Add the coefficient vector c_n = s u (u a unit vector at angle th) to y, J, dJ/dt.
+@njit(cache=True, inline="always")
+def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add):
+    """Write (add = False) or add (add = True) the coefficient vector c_n = s u (u a unit vector
+    at angle th) into y, J, dJ/dt (transposed). A term added writes the column of its coordinate
+    and adds to the columns of angles the term written before it wrote.
 
     s is a coordinate (column s_col) or a constant (s_col = -1); th = q_0 + ... + q_{n_ang-1},
     om = dth/dt. dc/dq = u ds/dq + s u_perp dth/dq; its time derivative is
@@ -86,27 +105,34 @@ def _term(y, J, Jd, n, s, ds, s_col, ux, uy, n_ang, om):
     """
     r = 2 * n
     px, py = -uy, ux
-    y[r] += s * ux
-    y[r + 1] += s * uy
-    if s_col >= 0:
-        J[r, s_col] += ux
-        J[r + 1, s_col] += uy
-        Jd[r, s_col] += px * om
-        Jd[r + 1, s_col] += py * om
+    if add:
+        y[r] += s * ux
+        y[r + 1] += s * uy
+    else:
+        y[r] = s * ux
+        y[r + 1] = s * uy
+    if s_col >= 0:  # (no coefficient with two terms has a coordinate in both)
+        Jt[s_col, r] = ux
+        Jt[s_col, r + 1] = uy
+        Jdt[s_col, r] = px * om
+        Jdt[s_col, r + 1] = py * om
     for k in range(1, n_ang + 1):
-        J[r, k] += s * px
-        J[r + 1, k] += s * py
-        Jd[r, k] += ds * px - s * om * ux
-        Jd[r + 1, k] += ds * py - s * om * uy
+        if add:
+            Jt[k, r] += s * px
+            Jt[k, r + 1] += s * py
+            Jdt[k, r] += ds * px - s * om * ux
+            Jdt[k, r + 1] += ds * py - s * om * uy
+        else:
+            Jt[k, r] = s * px
+            Jt[k, r + 1] = s * py
+            Jdt[k, r] = ds * px - s * om * ux
+            Jdt[k, r + 1] = ds * py - s * om * uy
 
 
 @njit(cache=True, inline="always")
-def _kinematics(x, p, y, J, Jd):
+def _kinematics(x, p, y, Jt, Jdt):
     """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8), written into
-    y, J, Jd."""
-    y[:] = 0.0
-    J[:, :] = 0.0
-    Jd[:, :] = 0.0
+    y and, transposed, into Jt, Jdt (8x16) at their nonzero entries."""
     v = x[N_Q:]
     th0 = x[1]
     th1 = th0 + x[2]
@@ -119,61 +145,60 @@ def _kinematics(x, p, y, J, Jd):
     c2, s2 = np.cos(th2), np.sin(th2)
     lb, dlb = p[P_L0] + x[0], v[0]
     # link 1: [1, x, phi_11, phi_12]
-    _term(y, J, Jd, 0, lb, dlb, 0, c0, s0, 1, om0)
-    _term(y, J, Jd, 1, 1.0, 0.0, -1, c1, s1, 2, om1)
-    _term(y, J, Jd, 2, x[4], v[4], 4, -s1, c1, 2, om1)
-    _term(y, J, Jd, 3, x[5], v[5], 5, -s1, c1, 2, om1)
-    # link 2: [1, x, phi_21, phi_22]
-    _term(y, J, Jd, 4, lb, dlb, 0, c0, s0, 1, om0)
-    _term(y, J, Jd, 4, p[P_L1], 0.0, -1, c1, s1, 2, om1)
-    _term(y, J, Jd, 5, 1.0, 0.0, -1, c2, s2, 3, om2)
-    _term(y, J, Jd, 6, x[6], v[6], 6, -s2, c2, 3, om2)
-    _term(y, J, Jd, 7, x[7], v[7], 7, -s2, c2, 3, om2)
+    _term(y, Jt, Jdt, 0, lb, dlb, 0, c0, s0, 1, om0, False)
+    _term(y, Jt, Jdt, 1, 1.0, 0.0, -1, c1, s1, 2, om1, False)
+    _term(y, Jt, Jdt, 2, x[4], v[4], 4, -s1, c1, 2, om1, False)
+    _term(y, Jt, Jdt, 3, x[5], v[5], 5, -s1, c1, 2, om1, False)
+    # link 2: [1, x, phi_21, phi_22]; c_4 = l_1 e_1 + (l_0 + q_b) e_0, the wider term first
+    _term(y, Jt, Jdt, 4, p[P_L1], 0.0, -1, c1, s1, 2, om1, False)
+    _term(y, Jt, Jdt, 4, lb, dlb, 0, c0, s0, 1, om0, True)
+    _term(y, Jt, Jdt, 5, 1.0, 0.0, -1, c2, s2, 3, om2, False)
+    _term(y, Jt, Jdt, 6, x[6], v[6], 6, -s2, c2, 3, om2, False)
+    _term(y, Jt, Jdt, 7, x[7], v[7], 7, -s2, c2, 3, om2, False)
 
 
 @njit(cache=True, inline="always")
-def _gram_times(G, J, GJ):
-    """GJ = (G (x) I_2) J (16x8) for J with the structure of dc/dq."""
+def _gram_times(G, Jt, GJt):
+    """GJt = ((G (x) I_2) J)^T (8x16) for J (as Jt) with the structure of dc/dq."""
     for k in range(8):
         for n in range(8):
             s0 = 0.0
             s1 = 0.0
             for m in range(_J_FIRST[k], _J_END[k]):
                 g = G[n, m]
-                s0 += g * J[2 * m, k]
-                s1 += g * J[2 * m + 1, k]
-            GJ[2 * n, k] = s0
-            GJ[2 * n + 1, k] = s1
+                s0 += g * Jt[k, 2 * m]
+                s1 += g * Jt[k, 2 * m + 1]
+            GJt[k, 2 * n] = s0
+            GJt[k, 2 * n + 1] = s1
 
 
 @njit(cache=True, inline="always")
 def _mass_and_h_into(x, p, G, ws):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into the workspace ws
     (with c, J, dJ/dt, (G (x) I_2) J and (dJ/dt) dq on the way)."""
-    y, J, Jd, GJ, a, D, h, _, _ = ws
-    _kinematics(x, p, y, J, Jd)
-    _gram_times(G, J, GJ)
+    y, Jt, Jdt, GJt, a, D, h, _, _ = ws
+    _kinematics(x, p, y, Jt, Jdt)
+    _gram_times(G, Jt, GJt)
     v = x[N_Q:N_Q + 8]
     for r in range(16):  # convective acceleration (dJ/dt) dq of the coefficients c
         s = 0.0
         for k in range(8):
-            s += Jd[r, k] * v[k]
+            s += Jdt[k, r] * v[k]
         a[r] = s
-    # h = (G (x) I_2 J)^T a and D = J^T (G (x) I_2) J, rows of D whole (the inner loops run over
-    # contiguous memory), then the upper triangle mirrored. Explicit loops: numba's matmul calls
-    # BLAS, whose overhead dominates at this size.
-    h[:] = 0.0
-    for r in range(16):
-        for i in range(8):
-            h[i] += GJ[r, i] * a[r]
+    # h = (G (x) I_2 J)^T a and the upper triangle of D = J^T (G (x) I_2) J, mirrored.
+    # Explicit loops: numba's matmul calls BLAS, whose overhead dominates at this size.
     for i in range(8):
-        D[i, :] = 0.0
-        for r in range(2 * _J_FIRST[i], 2 * _J_END[i]):
-            for k in range(8):
-                D[i, k] += J[r, i] * GJ[r, k]
+        s = 0.0
+        for r in range(16):
+            s += GJt[i, r] * a[r]
+        h[i] = s
     for i in range(8):
-        for k in range(i + 1, 8):
-            D[k, i] = D[i, k]
+        for k in range(i, 8):
+            s = 0.0
+            for r in range(2 * _J_FIRST[i], 2 * _J_END[i]):
+                s += Jt[i, r] * GJt[k, r]
+            D[i, k] = s
+            D[k, i] = s
     D[1, 1] += p[P_J0]
 
 
@@ -252,18 +277,25 @@ def _state_derivative(x, u, p, G, dx):
 
 @njit(cache=True)
 def _outputs(x, p, G, out):
-    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs.
+    """_outputs_into with a work array of its own."""
+    _outputs_into(x, p, G, out, _workspace())
+
+
+@njit(cache=True, inline="always")
+def _outputs_into(x, p, G, out, ws):
+    """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs;
+    ws: the right-hand side's work arrays.
 
     T = 1/2 dc^T (G (x) I_2) dc + 1/2 J_0 dq_0^2 + 1/2 sum J_mi dq_mi^2 with dc = J dq (eq. 6,
     the kinetic energy that D encodes, without forming D).
     """
-    y, J, Jd, dc = np.empty(16), np.empty((16, 8)), np.empty((16, 8)), np.empty(16)
-    _kinematics(x, p, y, J, Jd)
+    y, Jt, Jdt, _, dc, _, _, _, _ = ws
+    _kinematics(x, p, y, Jt, Jdt)
     v = x[N_Q:]
     for r in range(16):
         s = 0.0
         for k in range(8):
-            s += J[r, k] * v[k]
+            s += Jt[k, r] * v[k]
         dc[r] = s
     T = 0.0
     for n in range(8):
@@ -323,10 +355,16 @@ def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 
 def _coefficients(x: np.ndarray, P: PlantParams):
-    """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,)."""
-    y, J, Jd = np.empty(16), np.empty((16, 8)), np.empty((16, 8))
-    _kinematics(x, P.packed, y, J, Jd)
-    return y, J, Jd
+    """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,), as new arrays."""
+    y, Jt, Jdt = _workspace()[:3]
+    _kinematics(x, P.packed, y, Jt, Jdt)
+    return y + 0.0, _dense(Jt), _dense(Jdt)
+
+
+def _dense(At) -> np.ndarray:
+    """A (16x8) from At (8x16) as a new C-order array, a zero entry +0.0 whatever the sign of the
+    product that made it (+ 0.0)."""
+    return np.ascontiguousarray(At.T) + 0.0
 
 
 def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
@@ -348,10 +386,10 @@ def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     """H(q_bojd, dq_bojd) (8x8) of eq. 10, h = H dq_bojd, with dD/dt - 2H skew-symmetric."""
     P = _params(params)
     x = _state(x)
-    _, J, Jd = _coefficients(x, P)
-    GJ = np.empty((16, 8))
-    _gram_times(P.gram, J, GJ)
-    return GJ.T @ Jd
+    y, Jt, Jdt, GJt = _workspace()[:4]
+    _kinematics(x, P.packed, y, Jt, Jdt)
+    _gram_times(P.gram, Jt, GJt)
+    return _dense(GJt).T @ _dense(Jdt)
 
 
 def kinetic_energy(x, params: PlantParams | None = None) -> float:

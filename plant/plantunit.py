@@ -10,8 +10,8 @@ import numpy as np
 
 from ..contract import IntegrationError, StepError, Unit
 from .declaration import PLANT_VARIABLES, STATE_NAMES, plant_unit_params
-from .integrate import Integrator
-from .model import N_X, _outputs
+from .integrate import Integrator, derived_outputs
+from .model import N_X
 
 
 class PlantUnit(Unit):
@@ -29,7 +29,12 @@ class PlantUnit(Unit):
         self.params = plant_unit_params(v)
         self.integrator = Integrator(self.params, v["integrator"], v["rtol"], v["atol"],
                                      v["max_substep"], v["rk6_max_substep"])
+        self._bind()
         self.x = [v[n + "_start"] for n in STATE_NAMES]
+
+    def _bind(self) -> None:
+        """The integrator's kernel and work array, for step (one compiled call, 4 arguments)."""
+        self._kernel, self._work = self.integrator.kernel, self.integrator.work
 
     @property
     def x(self) -> np.ndarray:
@@ -46,21 +51,23 @@ class PlantUnit(Unit):
 
     def refresh_outputs(self) -> None:
         if not self._derived:
-            _outputs(self.x, self.params.packed, self.params.gram, self.y[N_X:])
+            derived_outputs(self.y, self._work)
             self._derived = True
 
     def set_state(self, state) -> None:
         super().set_state(state)
+        self._bind()  # the integrator restored is another object
         self._derived = False
 
     def step(self, t: float, h: float) -> None:
-        x = self.y[:N_X]
-        try:
-            self.integrator.advance(x, self.u, h, out=x)
-        except IntegrationError as exc:
-            self.check_inputs()  # a non-finite input is named as such
-            raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
+        status = self._kernel(self.y, self.u, h, self._work)  # y[:N_X] advanced in place
         self._derived = False
+        if status:
+            self.check_inputs()  # a non-finite input is named as such
+            try:
+                self.integrator.check(status)
+            except IntegrationError as exc:
+                raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
 
 
 __all__ = ["PlantUnit"]
