@@ -41,8 +41,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..plant.decomposition import _base_manifold, fast_model
-from ..plant.model import N_Q, P_KB, rest_state
+from ..plant.decomposition import _base_manifold_into, fast_model
+from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, _views, rest_state
 from ..contract import StepError
 from .kernels import matrix, pack, vector
 from .params import FastParams
@@ -92,9 +92,9 @@ class FastController:
         self.K_f = fast_gain(p) if p.enable_fast else np.zeros((2, 6))
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
-        P = p.nominal  # what _fast_output takes after (u, y), packed (controllers.kernels)
-        self._args = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
-                          [p.enable_fast])
+        P = p.nominal
+        self._data = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
+                          [p.enable_fast], np.zeros(N_X), np.zeros(8), np.zeros(WS_SIZE))[0]
         d = p.input_delay
         self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
@@ -103,7 +103,7 @@ class FastController:
 
     def output_into(self, u, y) -> None:
         """y from u (the class docstring); StepError when an input is not finite."""
-        if not _fast_output(u, y, *self._args):
+        if not _fast_output(u, y, self._data):
             raise StepError("an input of the fast controller is not finite")
 
     def output(self, x, tau_0: float, tau_ns):
@@ -133,33 +133,45 @@ class FastController:
         hist[-1, 1:] = y[0:2]
 
 
-@njit(cache=True)
-def _fast_output(u, y, data, index):
+# The arrays of _fast_output, packed in one (controllers.kernels), in this order: the nominal
+# plant's p and G, K_f, scale, gains = [K_c (2), K_m (2)], [enable_fast], and scratch space: the
+# state put on mu = 0 (20), [dev * scale (6), K_f (dev * scale) (2)] and the right-hand side's work
+# arrays (model._views: zeros when packed).
+_P, _G, _KF, _SCALE, _GAINS, _ENABLE, _XB, _DEV, _WS = range(9)
+
+
+@njit("boolean(float64[::1], float64[::1], float64[::1])", cache=True)
+def _fast_output(u, y, data):
     """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample from u = [tau_0, tau_ns (2), x (20)]
-    into y = [tau_m (2), tau_nf (2)]; False (y unchanged) when an input is not finite. The
-    constants come packed (controllers.kernels): the nominal plant's p and G, K_f, scale,
-    gains = [K_c (2), K_m (2)] and [enable_fast]."""
+    into y = [tau_m (2), tau_nf (2)]; False (y unchanged) when an input is not finite."""
     for i in range(u.size):
         if not np.isfinite(u[i]):
             return False
-    p, G, K_f = vector(data, index, 0), matrix(data, index, 1), matrix(data, index, 2)
-    scale, gains, enable_fast = vector(data, index, 3), vector(data, index, 4), vector(data, index, 5)[0] != 0
-    tau_0, tau_ns, x = u[0], u[1:3], u[3:]
-    K_c, K_m = gains[0:2], gains[2:4]
-    sigma = x[8:10] - x[2:4]
-    tau_nf = np.zeros(2)
-    if enable_fast:
-        xb = x.copy()
+    p, G, K_f, scale = vector(data, _P), matrix(data, _G), matrix(data, _KF), vector(data, _SCALE)
+    K_c1, K_c2, K_m1, K_m2 = vector(data, _GAINS)
+    tau_0, tau_ns1, tau_ns2, x = u[0], u[1], u[2], u[3:]
+    sigma1 = x[8] - x[2]
+    sigma2 = x[9] - x[3]
+    tau_nf1 = tau_nf2 = 0.0
+    if vector(data, _ENABLE)[0] != 0:
+        xb = vector(data, _XB)
+        xb[:] = x
         xb[0] = 0.0
         xb[N_Q] = 0.0
-        q_b_bar = _base_manifold(xb, p, G, tau_0, tau_ns) / p[P_KB]
-        dev = np.empty(6)
-        dev[0] = x[0] - q_b_bar
-        dev[1] = x[N_Q]
-        dev[2:4] = sigma - tau_ns / K_m
-        dev[4:6] = x[18:20] - x[12:14]
-        tau_nf = -(K_f @ (dev * scale))
-    tau_n = tau_ns + tau_nf
-    y[0:2] = (1.0 + K_c) * tau_n - K_c * (K_m * sigma)
-    y[2:4] = tau_nf
+        q_b_bar = _base_manifold_into(xb, p, G, tau_0, tau_ns1, tau_ns2,
+                                      _views(vector(data, _WS))) / p[P_KB]
+        dev = vector(data, _DEV)
+        dev[0] = (x[0] - q_b_bar) * scale[0]
+        dev[1] = x[N_Q] * scale[1]
+        dev[2] = (sigma1 - tau_ns1 / K_m1) * scale[2]
+        dev[3] = (sigma2 - tau_ns2 / K_m2) * scale[3]
+        dev[4] = (x[18] - x[12]) * scale[4]
+        dev[5] = (x[19] - x[13]) * scale[5]
+        np.dot(K_f, dev[0:6], dev[6:8])
+        tau_nf1, tau_nf2 = -dev[6], -dev[7]
+    tau_n1 = tau_ns1 + tau_nf1
+    tau_n2 = tau_ns2 + tau_nf2
+    y[0] = (1.0 + K_c1) * tau_n1 - K_c1 * (K_m1 * sigma1)
+    y[1] = (1.0 + K_c2) * tau_n2 - K_c2 * (K_m2 * sigma2)
+    y[2], y[3] = tau_nf1, tau_nf2
     return True

@@ -128,16 +128,32 @@ def slow_linear_model(params: SlowParams):
     return A, B
 
 
+# The arrays of the per-step kernels, packed in one (controllers.kernels), in this order: the
+# trajectory (offset, cos, sin, kw), K_s, C, gains = [K_0, K_1, K_2, gamma] (4, 3), the ZOH
+# model (Ad, Bd) of the linear states for the step, the settings, the linear states w, last =
+# [s_r, F] (what they integrate over the step) and scratch space.
+_OFFSET, _COS, _SIN, _KW, _KS, _C, _GAINS, _AD, _BD, _SETTINGS, _W, _LAST, _SCRATCH = range(13)
+_PHI, _EH, _ENABLE_RC, _ANTI_WINDUP = range(4)  #: the settings; phi: the boundary layer
+
+
 @njit(cache=True)
-def _trajectory(t, offset, cos, sin, kw):
-    """(q_d, dq_d) at t: offset + sum_k [a_k cos(k w t) + b_k sin(k w t)] (Trajectory)."""
-    qd = offset.copy()
-    dqd = np.zeros(3)
-    if kw.size:
-        c, s = np.cos(kw * t), np.sin(kw * t)
-        qd = offset + np.sum(cos * c.reshape(-1, 1) + sin * s.reshape(-1, 1), axis=0)
-        dqd = np.sum(kw.reshape(-1, 1) * (sin * c.reshape(-1, 1) - cos * s.reshape(-1, 1)), axis=0)
-    return qd, dqd
+def _trajectory_into(t, data, qd, dqd):
+    """(q_d, dq_d) at t into qd, dqd: offset + sum_k [a_k cos(k w t) + b_k sin(k w t)]
+    (Trajectory)."""
+    offset, cos, sin, kw = vector(data, _OFFSET), matrix(data, _COS), matrix(data, _SIN), vector(data, _KW)
+    if kw.size == 0:
+        qd[:] = offset
+        dqd[:] = 0.0
+        return
+    qd[:] = 0.0
+    dqd[:] = 0.0
+    for k in range(kw.size):
+        c, s = np.cos(kw[k] * t), np.sin(kw[k] * t)
+        for i in range(3):
+            qd[i] += cos[k, i] * c + sin[k, i] * s
+            dqd[i] += kw[k] * (sin[k, i] * c - cos[k, i] * s)
+    for i in range(3):
+        qd[i] = offset[i] + qd[i]
 
 
 @njit(cache=True)
@@ -148,25 +164,34 @@ def _first_nonfinite(u) -> int:
     return -1
 
 
-@njit(cache=True)
-def _slow_sample(t, t_law, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, eh, phi, enable_rc,
-                 anti_windup):
+@njit("int64(float64, float64, float64[::1], float64[::1], float64[::1])", cache=True)
+def _slow_sample(t, t_law, m, y, data):
     """Eqs. 45-48, 69-70 and 79 at one sample, in place: from the slow state m = [q (3), dq (3),
     delta (4), ddelta (4)] the law at t_law into y = [tau_oj, q_d (at t), q_h, F, sat(RC)] (15,)
-    and last = [s_r, F] (6,), what the linear states integrate over the step; gains = [K_0, K_1,
-    K_2, gamma] (4, 3). Returns the index of the first non-finite entry of m, or -1."""
+    and last = [s_r, F] (6,), what the linear states integrate over the step. Returns the index
+    of the first non-finite entry of m, or -1."""
     bad = _first_nonfinite(m)
     if bad >= 0:
         return bad
-    qd, dqd = _trajectory(t_law, offset, cos, sin, kw)
-    qs = np.empty(14)  # [delta, qd - q, ddelta, dqd - dq]
-    for i in range(4):
+    K_s, C, gains, settings = matrix(data, _KS), matrix(data, _C), matrix(data, _GAINS), vector(data, _SETTINGS)
+    w, last, scratch = vector(data, _W), vector(data, _LAST), vector(data, _SCRATCH)
+    qs, F, rc, qd, dqd, qd_out = (scratch[0:14], scratch[14:17], scratch[17:20], scratch[20:23],
+                                  scratch[23:26], scratch[26:29])
+    phi, eh, enable_rc = settings[_PHI], int(settings[_EH]), settings[_ENABLE_RC] != 0
+    _trajectory_into(t_law, data, qd, dqd)
+    for i in range(4):  # qs = [delta, qd - q, ddelta, dqd - dq]
         qs[i], qs[7 + i] = m[6 + i], m[10 + i]
     for i in range(3):
         qs[4 + i], qs[11 + i] = qd[i] - m[i], dqd[i] - m[3 + i]
-    F = K_s @ qs
-    rc = C @ w if enable_rc else np.zeros(3)
-    qd_out = qd if t_law == t else _trajectory(t, offset, cos, sin, kw)[0]
+    np.dot(K_s, qs, F)
+    if enable_rc:
+        np.dot(C, w, rc)
+    else:
+        rc[:] = 0.0
+    if t_law == t:
+        qd_out[:] = qd
+    else:
+        _trajectory_into(t, data, qd_out, scratch[29:32])
     for i in range(3):  # per axis, scalar: no temporaries
         qh = qd[i] - w[eh + i]
         e_r = qh - m[i]
@@ -178,28 +203,29 @@ def _slow_sample(t, t_law, m, y, w, last, offset, cos, sin, kw, K_s, C, gains, e
         y[3 + i], y[6 + i], y[9 + i], y[12 + i] = qd_out[i], qh, -F[i], u_rc
         last[i] = s if enable_rc else 0.0
         last[3 + i] = -F[i]
-        if anti_windup and abs(rc[i]) > gamma and last[i] * rc[i] > 0:
+        if settings[_ANTI_WINDUP] != 0 and abs(rc[i]) > gamma and last[i] * rc[i] > 0:
             last[i] = 0.0
     return -1
 
 
-@njit(cache=True)
-def _slow_advance(w, Ad, Bd, last):
+@njit("void(float64[::1])", cache=True)
+def _slow_advance(data):
     """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH)."""
-    w[:] = np.dot(Ad, w) + np.dot(Bd, last)
+    w, scratch = vector(data, _W), vector(data, _SCRATCH)
+    n = w.size
+    Aw, Bl = scratch[32:32 + n], scratch[32 + n:32 + 2 * n]
+    np.dot(matrix(data, _AD), w, Aw)
+    np.dot(matrix(data, _BD), vector(data, _LAST), Bl)
+    for i in range(n):
+        w[i] = Aw[i] + Bl[i]
 
 
-@njit(cache=True)
-def _slow_step(t, m, y, w, last, data, index, flags):
-    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call.
-    The constants come packed (controllers.kernels): offset, cos, sin, kw, K_s, C, gains, Ad,
-    Bd and [phi] in data, index; flags = [eh, enable_rc, anti_windup]."""
-    bad = _slow_sample(t, t, m, y, w, last, vector(data, index, 0), matrix(data, index, 1),
-                       matrix(data, index, 2), vector(data, index, 3), matrix(data, index, 4),
-                       matrix(data, index, 5), matrix(data, index, 6), flags[0],
-                       vector(data, index, 9)[0], flags[1] != 0, flags[2] != 0)
+@njit("int64(float64, float64[::1], float64[::1], float64[::1])", cache=True)
+def _slow_step(t, m, y, data):
+    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call."""
+    bad = _slow_sample(t, t, m, y, data)
     if bad < 0:
-        _slow_advance(w, matrix(data, index, 7), matrix(data, index, 8), last)
+        _slow_advance(data)
     return bad
 
 
@@ -215,16 +241,31 @@ class SlowController:
         self.K_0, self.K_1, self.K_2, self.gamma = self.gains
         self.K_s = virtual_force_gain(p) if p.enable_virtual_force else np.zeros((3, 14))
         tr = p.trajectory
-        self._traj = (tr.offset, tr.cos, tr.sin, tr._k.ravel()) if not tr.is_constant else (
+        traj = (tr.offset, tr.cos, tr.sin, tr._k.ravel()) if not tr.is_constant else (
             tr.offset, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
         self._build_linear_states()
-        self.w = np.zeros(self._n)  # [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)]
+        n = self._n
+        settings = [p.boundary_layer, self._eh, p.enable_rc, p.anti_windup]
+        # (Ad, Bd: those of the step, set by _discretize)
+        self._data, views = pack(*traj, self.K_s, self._C, self.gains, np.zeros((n, n)),
+                                 np.zeros((n, 6)), settings, np.zeros(n), np.zeros(6),
+                                 np.zeros(32 + 2 * n))
+        self._Ad, self._Bd, self._w = views[_AD], views[_BD], views[_W]
         self._h = None
-        self._last = np.zeros(6)
         d = p.input_delay
         self.predictor = Predictor(*slow_linear_model(p), d) if d else None
         #: (d, 3) the torques tau_oj of the last d samples, oldest first (what acts over the next d steps)
         self.history = np.zeros((d, 3))
+
+    @property
+    def w(self) -> np.ndarray:
+        """The linear states [z_0 (3), (z_k, dz_k) per k (6N), e_h (3), de_h (3)] (a view of the
+        kernels' packed array; assigning copies into it)."""
+        return self._w
+
+    @w.setter
+    def w(self, w) -> None:
+        self._w[:] = w
 
     def _build_linear_states(self):
         """Continuous A and the inputs of s_r (B_s) and F (B_F) of all linear states (block diagonal)."""
@@ -255,26 +296,20 @@ class SlowController:
         self._n, self._A, self._B, self._C, self._eh = n, A, np.hstack([Bs, BF]), C, eh
 
     def _discretize(self, h):
+        """The ZOH model of the linear states for steps of h, into the kernels' packed array."""
         if self._h != h:
-            self._Ad, self._Bd = (np.ascontiguousarray(M) for M in zoh(self._A, self._B, h))
+            self._Ad[:], self._Bd[:] = zoh(self._A, self._B, h)
             self._h = h
-            p = self.params  # what _slow_step takes after (t, m, y, w, last), fixed for this h
-            flags = np.array([self._eh, p.enable_rc, p.anti_windup], dtype=np.int64)
-            self._step_args = (*pack(*self._traj, self.K_s, self._C, self.gains, self._Ad, self._Bd,
-                                     [p.boundary_layer]), flags)
 
     def sample_into(self, t, m, y, t_law=None) -> int:
         """The sample at t from the slow state m = [q, dq, delta, ddelta] (14,) into y (15,), the
         law evaluated at t_law (default t); -1, or the index of a non-finite entry of m."""
-        p = self.params
-        return _slow_sample(t, t if t_law is None else t_law, m, y, self.w, self._last, *self._traj,
-                            self.K_s, self._C, self.gains, self._eh, p.boundary_layer, p.enable_rc,
-                            p.anti_windup)
+        return _slow_sample(float(t), float(t if t_law is None else t_law), m, y, self._data)
 
     def output(self, t, q, dq, delta, ddelta):
         """tau_oj (3,) at t_k and the inspection signals (dict) from the measured slow state."""
         y = np.empty(15)
-        bad = self.sample_into(t, np.concatenate((q, dq, delta, ddelta)), y)
+        bad = self.sample_into(t, np.concatenate((q, dq, delta, ddelta), dtype=float), y)
         if bad >= 0:
             raise StepError(f"slow state entry {bad} is not finite")
         return y[0:3], {"qd": y[3:6], "qh": y[6:9], "F": y[9:12], "u_rc": y[12:15]}
@@ -289,7 +324,7 @@ class SlowController:
         """sample() at t_k, then advance(h): one step of the sampled controller (-1, or the
         index of a non-finite entry of m)."""
         if self.predictor is None and self._h == h:
-            return _slow_step(t, m, y, self.w, self._last, *self._step_args)
+            return _slow_step(t, m, y, self._data)
         bad = self.sample(t, h, m, y)
         if bad < 0:
             self.advance(h)
@@ -311,4 +346,4 @@ class SlowController:
     def advance(self, h):
         """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""
         self._discretize(h)
-        _slow_advance(self.w, self._Ad, self._Bd, self._last)
+        _slow_advance(self._data)

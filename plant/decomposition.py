@@ -17,7 +17,8 @@ import scipy.linalg
 
 from numba import njit
 
-from .model import N_Q, P_KD, _cholesky_solve, _mass_and_h, _state, coriolis_matrix, mass_matrix
+from .model import (N_Q, P_KD, _cholesky_solve_into, _mass_and_h_into, _state, _workspace,
+                    coriolis_matrix, mass_matrix)
 from .params import DEFAULT_PARAMS, PlantParams
 
 
@@ -85,23 +86,29 @@ def _inverse_blocks(xb, P: PlantParams):
 
 @njit(cache=True)
 def _base_manifold(x, p, G, tau_0, joint_torque):
-    """k_b q_b_bar of eq. 19 at the state x (20,) already put on mu = 0 (q_b = dq_b = 0).
+    """_base_manifold_into with a work array of its own."""
+    return _base_manifold_into(x, p, G, tau_0, joint_torque[0], joint_torque[1], _workspace())
+
+
+@njit(cache=True, inline="always")
+def _base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
+    """k_b q_b_bar of eq. 19 at the state x (20,) already put on mu = 0 (q_b = dq_b = 0); ws: the
+    right-hand side's work arrays.
 
     With dq_b = 0, H dq = h, so H_ba dq = h_b and H_aa dq = h_a; N12 / N11 is the first row of
     D^-1 divided by its first entry.
     """
-    D, h = _mass_and_h(x, p, G)
-    e0 = np.zeros(8)
-    e0[0] = 1.0
-    n = _cholesky_solve(D, e0)
-    g = np.empty(7)
-    g[0] = tau_0
-    g[1], g[2] = joint_torque[0], joint_torque[1]
+    _mass_and_h_into(x, p, G, ws)
+    _, _, _, _, _, D, h, n, L = ws
+    n[:] = 0.0  # e_0, then the first column of D^-1
+    n[0] = 1.0
+    _cholesky_solve_into(D, n, L)
+    acc = 0.0  # N12 (g - h_a), g = [tau_0, joint torques, -K_delta delta]
+    acc += n[1] * (tau_0 - h[1])
+    acc += n[2] * (joint_torque_1 - h[2])
+    acc += n[3] * (joint_torque_2 - h[3])
     for j in range(4):
-        g[3 + j] = -p[P_KD + j] * x[4 + j]
-    acc = 0.0
-    for i in range(7):
-        acc += n[1 + i] * (g[i] - h[1 + i])
+        acc += n[4 + j] * (-p[P_KD + j] * x[4 + j] - h[4 + j])
     return -h[0] + acc / n[0]
 
 

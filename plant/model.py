@@ -240,14 +240,6 @@ def _cholesky_solve_into(A, z, L):
 
 
 @njit(cache=True)
-def _cholesky_solve(A, b):
-    """Solve A z = b for the symmetric positive definite 8x8 A; returns z (NaN if A is not)."""
-    z = b.copy()
-    _cholesky_solve_into(A, z, np.empty((8, 8)))
-    return z
-
-
-@njit(cache=True)
 def _derivative(x, u, p, G, dx, ws):
     """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
     _mass_and_h_into(x, p, G, ws)
