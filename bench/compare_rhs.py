@@ -7,12 +7,11 @@ repository) as a separate package and evaluates both versions on N random states
 distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``, the
 work-array kernel ``_derivative`` of this tree with one work array for all the states (as an
 integrator calls it), ``mass_matrix``, ``coriolis_vector``, ``coriolis_matrix`` and the plant
-unit's derived outputs ``_outputs``. Prints,
-for each, the number of states where they differ and the largest difference in units in the
-last place (ulp) of the larger value. A change of the right-hand side that is meant to keep the
-arithmetic prints 0 differences for all but the last. With ``--time``, also the cost of one
-right-hand side in both versions, inside compiled code and as state_derivative from Python (best
-of 20 loops of 20 000 calls).
+unit's derived outputs ``_outputs``. Prints, for each, the number of states where they differ
+and the largest difference in units in the last place (ulp) of the largest entry of REV's value.
+A change of the right-hand side that is meant to keep the arithmetic prints 0 differences. With
+``--time``, also the cost of one right-hand side in both versions, inside compiled code and as
+state_derivative from Python (best of 20 loops of 20 000 calls).
 """
 
 import argparse
@@ -59,8 +58,8 @@ def random_input(rng):
 
 
 def ulps(a, b) -> float:
-    scale = np.spacing(np.maximum(np.abs(a), np.abs(b)))
-    return float(np.max(np.abs(a - b) / np.where(scale > 0, scale, 1.0)))
+    """The largest difference, in units in the last place of the largest entry of b."""
+    return float(np.max(np.abs(a - b)) / np.spacing(np.max(np.abs(b))))
 
 
 def _kernel_loop(mod):

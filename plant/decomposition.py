@@ -17,8 +17,8 @@ import scipy.linalg
 
 from numba import njit
 
-from .model import (N_Q, P_KD, _cholesky_solve_into, _mass_and_h_into, _state, _workspace,
-                    coriolis_matrix, mass_matrix)
+from .model import (N_Q, P_KD, _ldl_solve_into, _mass_and_h_into, _state, _workspace, coriolis_matrix,
+                    mass_matrix)
 from .params import DEFAULT_PARAMS, PlantParams
 
 
@@ -99,10 +99,10 @@ def _base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
     D^-1 divided by its first entry.
     """
     _mass_and_h_into(x, p, G, ws)
-    _, _, _, _, _, D, h, n, L = ws
+    D, h, n = ws[4], ws[5], ws[6]
     n[:] = 0.0  # e_0, then the first column of D^-1
     n[0] = 1.0
-    _cholesky_solve_into(D, n, L)
+    _ldl_solve_into(D, n, ws[7], ws[8])
     acc = 0.0  # N12 (g - h_a), g = [tau_0, joint torques, -K_delta delta]
     acc += n[1] * (tau_0 - h[1])
     acc += n[2] * (joint_torque_1 - h[2])

@@ -52,46 +52,35 @@ N_P = P_W + 8  # entries of PlantParams.packed
 
 # ---- compiled kernels --------------------------------------------------------------------------
 #
-# The right-hand side allocates nothing: it works in the views of one float array (_views), which
-# an integrator allocates once (its work array) and the plain interface once per call. Its parts
-# are inlined into it (inline="always"), which saves the calls' overhead at this size.
-#
-# Structure of J = dc/dq (and of dJ/dt, which has the same zeros): column k is zero outside the
-# rows of the coefficients _J_FIRST[k] <= n < _J_END[k] (rows 2n, 2n+1). Coefficient c_n = s u(th),
-# u a unit vector, depends on its own coordinate s (q_b for the base offsets c_0 and c_4, delta_ij
-# for the mode shapes c_2, c_3, c_6, c_7) and on the angles of its direction (q_0 for all,
-# q_1 for all but c_0, q_2 for link 2's c_5, c_6, c_7). tests/test_plant.py checks it.
-_J_FIRST = (0, 0, 1, 5, 2, 3, 6, 7)
-_J_END = (5, 8, 8, 8, 3, 4, 7, 8)
-# The products J^T (G (x) I_2) J below skip the rows outside these ranges; within them they add
-# the same terms in the same order as the dense sums (a skipped term is an exact zero), so they
-# give the same numbers, bit for bit. J and dJ/dt are kept transposed (Jt[k] is column k, whose
-# rows the sums run over contiguously); the kinematics writes only their nonzero entries, so the
-# zeros of a work array stay zeros from its allocation. Every sum starts from +0.0, so the sign of
-# a zero entry never reaches a result.
+# The kernels allocate nothing: they work in the views of one float array (_views), which an
+# integrator allocates once (its work array) and the plain interface once per call. Their parts
+# are inlined into them (inline="always"), which saves the calls' overhead at this size.
 
-#: the work arrays of the right-hand side in one float array: (name, shape), in order
-_WS_LAYOUT = (("y", (16,)), ("Jt", (8, 16)), ("Jdt", (8, 16)), ("GJt", (8, 16)), ("a", (16,)),
-              ("D", (8, 8)), ("h", (8,)), ("r", (8,)), ("L", (8, 8)))
-WS_SIZE = 16 + 3 * 128 + 16 + 64 + 8 + 8 + 64  #: floats of a right-hand side's work array
+WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernels' work array
 
 
 @njit(cache=True)
 def _views(w):
-    """The work arrays of the right-hand side as views of w (WS_SIZE floats, zeros when
-    allocated): y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16),
-    GJt = ((G (x) I_2) J)^T (8x16), a = (dJ/dt) dq (16), D (8x8), h (8), r (8: the right-hand
-    side of eq. 9, then ddq_bojd) and L (8x8: the Cholesky factor of D)."""
-    return (w[0:16], w[16:144].reshape((8, 16)), w[144:272].reshape((8, 16)),
-            w[272:400].reshape((8, 16)), w[400:416], w[416:480].reshape((8, 8)), w[480:488],
-            w[488:496], w[496:560].reshape((8, 8)))
+    """The work arrays of the kernels as views of w (WS_SIZE floats, zeros when allocated):
+    y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16), dc = J dq (16); D (8x8), h (8),
+    r (8: the right-hand side of eq. 9, then ddq_bojd), W (8x8) and dinv (8) of the LDL^T
+    factors of D, and the sums of the closed form (9x8, _mass_and_h_into)."""
+    return (w[0:16], w[16:144].reshape((8, 16)), w[144:272].reshape((8, 16)), w[272:288],
+            w[288:352].reshape((8, 8)), w[352:360], w[360:368], w[368:432].reshape((8, 8)),
+            w[432:440], w[440:512].reshape((9, 8)))
 
 
 @njit(cache=True)
 def _workspace():
-    """A new work array of the right-hand side, as its views (_views)."""
+    """A new work array of the kernels, as its views (_views)."""
     return _views(np.zeros(WS_SIZE))
 
+
+# Kinematics of the coefficients (eq. 1), for the plant's derived outputs and the plain interface.
+# J and dJ/dt are kept transposed (Jt[k] is column k); the kinematics writes only their nonzero
+# entries (the same ones at every state), so the zeros of a work array stay zeros from its
+# allocation; every sum over them starts from +0.0, so the sign of a zero entry never reaches a
+# result.
 
 @njit(cache=True, inline="always")
 def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add):
@@ -157,49 +146,125 @@ def _kinematics(x, p, y, Jt, Jdt):
     _term(y, Jt, Jdt, 7, x[7], v[7], 7, -s2, c2, 3, om2, False)
 
 
-@njit(cache=True, inline="always")
-def _gram_times(G, Jt, GJt):
-    """GJt = ((G (x) I_2) J)^T (8x16) for J (as Jt) with the structure of dc/dq."""
-    for k in range(8):
-        for n in range(8):
-            s0 = 0.0
-            s1 = 0.0
-            for m in range(_J_FIRST[k], _J_END[k]):
-                g = G[n, m]
-                s0 += g * Jt[k, 2 * m]
-                s1 += g * Jt[k, 2 * m + 1]
-            GJt[k, 2 * n] = s0
-            GJt[k, 2 * n + 1] = s1
-
+# The mass matrix and the Coriolis/centrifugal vector in closed form (docs/plant.md, "The
+# right-hand side in closed form"). Each term of a coefficient, c = s u, points along one frame's
+# e_f or e_f' (f = 0: the base, 1: link 1, 2: link 2), with s the coordinate or constant it is
+# scaled by; dc/dq is u for that coordinate and s u' for each angle th_f depends on (q_0 ... q_f).
+# The terms fall into five direction groups, each a vector s_Y over the Gram indices:
+#
+#     A  = (l_0 + q_b) (i_0 + i_4)   along e_0   (c_0 and c_4's base term)
+#     Be = i_1 + l_1 i_4             along e_1   (c_1 and c_4's link term)
+#     Bp = delta_11 i_2 + delta_12 i_3   along e_1'
+#     Ce = i_5                       along e_2
+#     Cp = delta_21 i_6 + delta_22 i_7   along e_2'
+#
+# (i_n: the unit vector of index n), and D_ik = sum_nm G_nm dc_n/dq_i . dc_m/dq_k needs only the
+# Gram sums s_X^T G s_Y and the products of the frames' vectors: e_f . e_g = e_f' . e_g' = C_fg =
+# cos(th_f - th_g) and e_f . e_g' = -e_f' . e_g = S_fg = sin(th_f - th_g), functions of q_1 and
+# q_2 alone (D does not depend on q_0). h = J^T (G (x) I_2) a with a = (dJ/dt) dq, the
+# convective accelerations 2 ds/dt om_f u' - s om_f^2 u of the terms, is formed in the base's
+# frame.
 
 @njit(cache=True, inline="always")
 def _mass_and_h_into(x, p, G, ws):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into the workspace ws
-    (with c, J, dJ/dt, (G (x) I_2) J and (dJ/dt) dq on the way)."""
-    y, Jt, Jdt, GJt, a, D, h, _, _ = ws
-    _kinematics(x, p, y, Jt, Jdt)
-    _gram_times(G, Jt, GJt)
-    v = x[N_Q:N_Q + 8]
-    for r in range(16):  # convective acceleration (dJ/dt) dq of the coefficients c
-        s = 0.0
-        for k in range(8):
-            s += Jdt[k, r] * v[k]
-        a[r] = s
-    # h = (G (x) I_2 J)^T a and the upper triangle of D = J^T (G (x) I_2) J, mirrored.
-    # Explicit loops: numba's matmul calls BLAS, whose overhead dominates at this size.
+    (the closed form above)."""
+    D, h, sums = ws[4], ws[5], ws[9]
+    lb, l1 = p[P_L0] + x[0], p[P_L1]
+    d11, d12, d21, d22 = x[4], x[5], x[6], x[7]
+    v = x[N_Q:]
+    om0 = v[1]
+    om1 = om0 + v[2]
+    om2 = om1 + v[3]
+    c1, s1 = np.cos(x[2]), np.sin(x[2])  # e_1 = (c1, s1) in the base's frame
+    c2, s2 = np.cos(x[3]), np.sin(x[3])
+    c12 = c1 * c2 - s1 * s2  # e_2 = (c12, s12)
+    s12 = s1 * c2 + c1 * s2
+    C01, S01, C02, S02, C12, S12 = c1, -s1, c12, -s12, c2, -s2
+    # G s_Y for the groups Y (A without its factor l_0 + q_b)
+    GA, GBe, GBp, GCe, GCp = sums[0], sums[1], sums[2], sums[3], sums[4]
+    for n in range(8):
+        GA[n] = G[n, 0] + G[n, 4]
+        GBe[n] = G[n, 1] + l1 * G[n, 4]
+        GBp[n] = d11 * G[n, 2] + d12 * G[n, 3]
+        GCe[n] = G[n, 5]
+        GCp[n] = d21 * G[n, 6] + d22 * G[n, 7]
+    # angles: Q_XY = sum over the terms n in X, m in Y of G_nm (s_n u_n') . (s_m u_m')
+    QAA = lb * lb * (GA[0] + GA[4])
+    QAB = lb * (C01 * (GBe[0] + GBe[4]) + S01 * (GBp[0] + GBp[4]))
+    QAC = lb * (C02 * (GCe[0] + GCe[4]) + S02 * (GCp[0] + GCp[4]))
+    QBB = (GBe[1] + l1 * GBe[4]) + (d11 * GBp[2] + d12 * GBp[3])
+    QBC = (C12 * ((GCe[1] + l1 * GCe[4]) + (d11 * GCp[2] + d12 * GCp[3]))
+           + S12 * ((GCp[1] + l1 * GCp[4]) - (d11 * GCe[2] + d12 * GCe[3])))
+    QCC = GCe[5] + (d21 * GCp[6] + d22 * GCp[7])
+    # q_0 moves every group, q_1 groups B and C, q_2 group C
+    D[3, 3] = QCC
+    D[2, 3] = QBC + QCC
+    D[1, 3] = QAC + D[2, 3]
+    D[2, 2] = QBB + 2.0 * QBC + QCC
+    D[1, 2] = QAB + QAC + D[2, 2]
+    D[1, 1] = QAA + 2.0 * (QAB + QAC) + D[2, 2] + p[P_J0]
+    # q_b: its terms (group A) move along e_0, normal to group A's motion with the angles
+    RB = S01 * (GBe[0] + GBe[4]) - C01 * (GBp[0] + GBp[4])
+    RC = S02 * (GCe[0] + GCe[4]) - C02 * (GCp[0] + GCp[4])
+    D[0, 0] = GA[0] + GA[4]
+    D[0, 1] = RB + RC
+    D[0, 2] = RB + RC
+    D[0, 3] = RC
+    D[0, 4], D[0, 5] = S01 * GA[2], S01 * GA[3]
+    D[0, 6], D[0, 7] = S02 * GA[6], S02 * GA[7]
+    # the modal coordinates: their terms move along e_1' (link 1) or e_2' (link 2)
+    for c in (2, 3):
+        TB = GBe[c]
+        TC = C12 * GCe[c] + S12 * GCp[c]
+        D[1, c + 2] = C01 * lb * GA[c] + TB + TC
+        D[2, c + 2] = TB + TC
+        D[3, c + 2] = TC
+    for c in (6, 7):
+        TB = C12 * GBe[c] - S12 * GBp[c]
+        TC = GCe[c]
+        D[1, c] = C02 * lb * GA[c] + TB + TC
+        D[2, c] = TB + TC
+        D[3, c] = TC
+    D[4, 4], D[4, 5], D[5, 5] = G[2, 2], G[2, 3], G[3, 3]
+    D[6, 6], D[6, 7], D[7, 7] = G[6, 6], G[6, 7], G[7, 7]
+    D[4, 6], D[4, 7] = C12 * G[2, 6], C12 * G[2, 7]
+    D[5, 6], D[5, 7] = C12 * G[3, 6], C12 * G[3, 7]
     for i in range(8):
-        s = 0.0
-        for r in range(16):
-            s += GJt[i, r] * a[r]
-        h[i] = s
-    for i in range(8):
-        for k in range(i, 8):
-            s = 0.0
-            for r in range(2 * _J_FIRST[i], 2 * _J_END[i]):
-                s += Jt[i, r] * GJt[k, r]
-            D[i, k] = s
-            D[k, i] = s
-    D[1, 1] += p[P_J0]
+        for k in range(i + 1, 8):
+            D[k, i] = D[i, k]
+    # h: a per Gram index in the base's frame (e_0 = (1, 0), e_0' = (0, 1)), then g = G a
+    ax, ay, gx, gy = sums[5], sums[6], sums[7], sums[8]
+    ax[0], ay[0] = -lb * om0 * om0, 2.0 * v[0] * om0
+    a1 = -om1 * om1
+    ax[1], ay[1] = a1 * c1, a1 * s1
+    for j in range(2):  # al e_1 + be e_1'
+        al, be = -2.0 * v[4 + j] * om1, -x[4 + j] * om1 * om1
+        ax[2 + j], ay[2 + j] = al * c1 - be * s1, al * s1 + be * c1
+    ax[4], ay[4] = ax[0] + l1 * a1 * c1, ay[0] + l1 * a1 * s1
+    a2 = -om2 * om2
+    ax[5], ay[5] = a2 * c12, a2 * s12
+    for j in range(2):
+        al, be = -2.0 * v[6 + j] * om2, -x[6 + j] * om2 * om2
+        ax[6 + j], ay[6 + j] = al * c12 - be * s12, al * s12 + be * c12
+    for n in range(8):
+        sx = 0.0
+        sy = 0.0
+        for m in range(8):
+            sx += G[n, m] * ax[m]
+            sy += G[n, m] * ay[m]
+        gx[n], gy[n] = sx, sy
+    # h_k = sum over the terms of dc/dq_k . g: e_1' = (-s1, c1), e_2' = (-s12, c12)
+    hA = lb * (gy[0] + gy[4])
+    hB = ((-s1 * gx[1] + c1 * gy[1]) + l1 * (-s1 * gx[4] + c1 * gy[4])
+          - (d11 * (c1 * gx[2] + s1 * gy[2]) + d12 * (c1 * gx[3] + s1 * gy[3])))
+    hC = (-s12 * gx[5] + c12 * gy[5]) - (d21 * (c12 * gx[6] + s12 * gy[6]) + d22 * (c12 * gx[7] + s12 * gy[7]))
+    h[0] = gx[0] + gx[4]
+    h[1] = hA + hB + hC
+    h[2] = hB + hC
+    h[3] = hC
+    h[4], h[5] = -s1 * gx[2] + c1 * gy[2], -s1 * gx[3] + c1 * gy[3]
+    h[6], h[7] = -s12 * gx[6] + c12 * gy[6], -s12 * gx[7] + c12 * gy[7]
 
 
 @njit(cache=True)
@@ -207,43 +272,40 @@ def _mass_and_h(x, p, G):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
     ws = _workspace()
     _mass_and_h_into(x, p, G, ws)
-    return ws[5], ws[6]
+    return ws[4], ws[5]
 
 
 @njit(cache=True, inline="always")
-def _cholesky_solve_into(A, z, L):
+def _ldl_solve_into(A, z, W, dinv):
     """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
-    (in place of LAPACK); L (8x8) receives the Cholesky factor. A pivot that is not positive makes
-    z all NaN."""
+    (in place of LAPACK) by A = L diag(d) L^T: W (8x8) receives L diag(d) in its lower triangle,
+    dinv (8) 1 / d. A pivot that is not positive makes z all NaN."""
     n = 8
     for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            z[:] = np.nan
-            return
-        L[j, j] = np.sqrt(d)
-        for i in range(j + 1, n):
+        for i in range(j, n):
             t = A[i, j]
             for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
+                t -= W[i, k] * W[j, k] * dinv[k]
+            W[i, j] = t
+        if not W[j, j] > 0.0:
+            z[:] = np.nan
+            return
+        dinv[j] = 1.0 / W[j, j]
     for i in range(n):
         for k in range(i):
-            z[i] -= L[i, k] * z[k]
-        z[i] /= L[i, i]
+            z[i] -= W[i, k] * dinv[k] * z[k]
+    for i in range(n):
+        z[i] *= dinv[i]
     for i in range(n - 1, -1, -1):
         for k in range(i + 1, n):
-            z[i] -= L[k, i] * z[k]
-        z[i] /= L[i, i]
+            z[i] -= W[k, i] * dinv[i] * z[k]
 
 
 @njit(cache=True)
 def _derivative(x, u, p, G, dx, ws):
     """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
     _mass_and_h_into(x, p, G, ws)
-    _, _, _, _, _, D, h, r, L = ws
+    D, h, r, W, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
     sigma1 = x[8] - x[2]
     sigma2 = x[9] - x[3]
     tau1 = p[P_KM] * sigma1
@@ -254,7 +316,7 @@ def _derivative(x, u, p, G, dx, ws):
     r[3] = tau2 - h[3]
     for j in range(4):
         r[4 + j] = -p[P_KD + j] * x[4 + j] - h[4 + j]
-    _cholesky_solve_into(D, r, L)
+    _ldl_solve_into(D, r, W, dinv)
     dx[:N_Q] = x[N_Q:]
     dx[N_Q:N_Q + 8] = r
     dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]
@@ -281,7 +343,7 @@ def _outputs_into(x, p, G, out, ws):
     T = 1/2 dc^T (G (x) I_2) dc + 1/2 J_0 dq_0^2 + 1/2 sum J_mi dq_mi^2 with dc = J dq (eq. 6,
     the kinetic energy that D encodes, without forming D).
     """
-    y, Jt, Jdt, _, dc, _, _, _, _ = ws
+    y, Jt, Jdt, dc = ws[0], ws[1], ws[2], ws[3]
     _kinematics(x, p, y, Jt, Jdt)
     v = x[N_Q:]
     for r in range(16):
@@ -350,13 +412,7 @@ def _coefficients(x: np.ndarray, P: PlantParams):
     """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,), as new arrays."""
     y, Jt, Jdt = _workspace()[:3]
     _kinematics(x, P.packed, y, Jt, Jdt)
-    return y + 0.0, _dense(Jt), _dense(Jdt)
-
-
-def _dense(At) -> np.ndarray:
-    """A (16x8) from At (8x16) as a new C-order array, a zero entry +0.0 whatever the sign of the
-    product that made it (+ 0.0)."""
-    return np.ascontiguousarray(At.T) + 0.0
+    return y.copy(), Jt.T.copy(), Jdt.T.copy()
 
 
 def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
@@ -378,10 +434,8 @@ def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     """H(q_bojd, dq_bojd) (8x8) of eq. 10, h = H dq_bojd, with dD/dt - 2H skew-symmetric."""
     P = _params(params)
     x = _state(x)
-    y, Jt, Jdt, GJt = _workspace()[:4]
-    _kinematics(x, P.packed, y, Jt, Jdt)
-    _gram_times(P.gram, Jt, GJt)
-    return _dense(GJt).T @ _dense(Jdt)
+    _, J, Jd = _coefficients(x, P)
+    return (np.kron(P.gram, np.eye(2)) @ J).T @ Jd
 
 
 def kinetic_energy(x, params: PlantParams | None = None) -> float:

@@ -163,20 +163,6 @@ def test_coriolis_matrix_factorizes_h_and_is_skew_compatible():
     np.testing.assert_allclose(W + W.T, 0, atol=1e-7 * np.abs(W).max())
 
 
-def test_kinematic_jacobian_is_zero_outside_its_structure():
-    """The products of the right-hand side skip the rows of J = dc/dq (and dJ/dt) outside
-    _J_FIRST[k] <= n < _J_END[k]: they must be exactly zero there for every state."""
-    from flexrobot.plant.model import _J_END, _J_FIRST, _coefficients
-
-    for _ in range(50):
-        _, J, Jd = _coefficients(random_state(scale=3.0), P)
-        for k in range(8):
-            outside = [r for r in range(16) if not _J_FIRST[k] <= r // 2 < _J_END[k]]
-            assert np.all(J[outside, k] == 0.0) and np.all(Jd[outside, k] == 0.0)
-            inside = [r for r in range(16) if r not in outside]
-            assert np.any(J[inside, k] != 0.0)
-
-
 def test_state_derivative_solves_eq9_and_motor_equations():
     x = random_state()
     u = np.array([3.0, -2.0, 1.5])
