@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from ..plant.decomposition import _base_manifold_into, fast_model
-from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, _views, rest_state
+from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, _views, compiled, rest_state
 from ..contract import StepError
 from .kernels import matrix, pack, vector
 from .params import FastParams
@@ -93,6 +93,7 @@ class FastController:
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
         P = p.nominal
+        self._output = compiled(_fast_output, "boolean(float64[::1], float64[::1], float64[::1])")
         self._data = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
                           [p.enable_fast], np.zeros(N_X), np.zeros(8), np.zeros(WS_SIZE))[0]
         d = p.input_delay
@@ -103,8 +104,7 @@ class FastController:
 
     def output_into(self, u, y) -> None:
         """y from u (the class docstring); StepError when an input is not finite."""
-        if not _fast_output(u, y, self._data):
-            raise StepError("an input of the fast controller is not finite")
+        _finite(_fast_output(u, y, self._data))
 
     def output(self, x, tau_0: float, tau_ns):
         """tau_m (2,) and tau_nf (2,) from the plant state x (20,) and the slow torques."""
@@ -121,9 +121,10 @@ class FastController:
 
     def sample(self, u, h: float, y) -> None:
         """The outputs at t_k for a step h: with input_delay d > 0, on the state predicted for
-        t_k + d h (the base torque read now taken as held over the d steps)."""
+        t_k + d h (the base torque read now taken as held over the d steps); u and y: the unit's
+        arrays (float64, contiguous)."""
         if self.predictor is None:
-            return self.output_into(u, y)
+            return _finite(self._output(u, y, self._data))
         hist, predicted = self.history, self._predicted
         hist[:, 0] = u[0]
         predicted[:3] = u[:3]
@@ -133,6 +134,12 @@ class FastController:
         hist[-1, 1:] = y[0:2]
 
 
+def _finite(ok: bool) -> None:
+    """StepError unless _fast_output found its inputs finite."""
+    if not ok:
+        raise StepError("an input of the fast controller is not finite")
+
+
 # The arrays of _fast_output, packed in one (controllers.kernels), in this order: the nominal
 # plant's p and G, K_f, scale, gains = [K_c (2), K_m (2)], [enable_fast], and scratch space: the
 # state put on mu = 0 (20), [dev * scale (6), K_f (dev * scale) (2)] and the right-hand side's work
@@ -140,7 +147,7 @@ class FastController:
 _P, _G, _KF, _SCALE, _GAINS, _ENABLE, _XB, _DEV, _WS = range(9)
 
 
-@njit("boolean(float64[::1], float64[::1], float64[::1])", cache=True)
+@njit(cache=True)
 def _fast_output(u, y, data):
     """Eqs. 18-19 (ddq_j = 0), 85, 14 and 13 at one sample from u = [tau_0, tau_ns (2), x (20)]
     into y = [tau_m (2), tau_nf (2)]; False (y unchanged) when an input is not finite."""

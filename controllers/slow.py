@@ -42,7 +42,7 @@ import scipy.linalg
 from numba import njit
 
 from ..plant.decomposition import slow_model
-from ..plant.model import rest_state
+from ..plant.model import compiled, rest_state
 from ..contract import StepError
 from .kernels import matrix, pack, vector
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
@@ -164,7 +164,7 @@ def _first_nonfinite(u) -> int:
     return -1
 
 
-@njit("int64(float64, float64, float64[::1], float64[::1], float64[::1])", cache=True)
+@njit(cache=True)
 def _slow_sample(t, t_law, m, y, data):
     """Eqs. 45-48, 69-70 and 79 at one sample, in place: from the slow state m = [q (3), dq (3),
     delta (4), ddelta (4)] the law at t_law into y = [tau_oj, q_d (at t), q_h, F, sat(RC)] (15,)
@@ -208,7 +208,7 @@ def _slow_sample(t, t_law, m, y, data):
     return -1
 
 
-@njit("void(float64[::1])", cache=True)
+@njit(cache=True)
 def _slow_advance(data):
     """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH)."""
     w, scratch = vector(data, _W), vector(data, _SCRATCH)
@@ -220,13 +220,17 @@ def _slow_advance(data):
         w[i] = Aw[i] + Bl[i]
 
 
-@njit("int64(float64, float64[::1], float64[::1], float64[::1])", cache=True)
+@njit(cache=True)
 def _slow_step(t, m, y, data):
-    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call."""
+    """_slow_sample at t, then _slow_advance over the step: one sampled-data step in one call
+    (compiled for _STEP)."""
     bad = _slow_sample(t, t, m, y, data)
     if bad < 0:
         _slow_advance(data)
     return bad
+
+
+_STEP = "int64(float64, float64[::1], float64[::1], float64[::1])"  #: of _slow_step (plant.model.compiled)
 
 
 class SlowController:
@@ -251,6 +255,7 @@ class SlowController:
                                  np.zeros((n, 6)), settings, np.zeros(n), np.zeros(6),
                                  np.zeros(32 + 2 * n))
         self._Ad, self._Bd, self._w = views[_AD], views[_BD], views[_W]
+        self._step = compiled(_slow_step, _STEP)
         self._h = None
         d = p.input_delay
         self.predictor = Predictor(*slow_linear_model(p), d) if d else None
@@ -322,9 +327,9 @@ class SlowController:
 
     def step(self, t, h, m, y) -> int:
         """sample() at t_k, then advance(h): one step of the sampled controller (-1, or the
-        index of a non-finite entry of m)."""
+        index of a non-finite entry of m); m and y: the unit's arrays (float64, contiguous)."""
         if self.predictor is None and self._h == h:
-            return _slow_step(t, m, y, self._data)
+            return self._step(t, m, y, self._data)
         bad = self.sample(t, h, m, y)
         if bad < 0:
             self.advance(h)

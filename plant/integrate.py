@@ -37,7 +37,7 @@ from numba import njit
 
 from ..contract import IntegrationError, ParameterError
 from .declaration import METHODS, check_integrator
-from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _views
+from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _views, compiled
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Dormand-Prince 5(4) tableau.
@@ -158,11 +158,12 @@ def _finish(x, y):
 
 
 # The kernels advance the state x[:N_X] in place over h with the input u held: x is written only
-# when the new state is finite. They return the status; w is the integrator's work array.
+# when the new state is finite. They return the status; w is the integrator's work array. An
+# Integrator calls its method's compiled for this signature (model.compiled).
 _KERNEL = "int64(float64[::1], float64[::1], float64, float64[::1])"
 
 
-@njit(_KERNEL, cache=True)
+@njit(cache=True)
 def _rk4(x, u, h, w):
     """Classical RK4 steps of at most the substep setting."""
     p, G, settings, K, y, tmp, _, ws = _split(w)
@@ -189,7 +190,7 @@ def _rk4(x, u, h, w):
     return _finish(x, y)
 
 
-@njit(_KERNEL, cache=True)
+@njit(cache=True)
 def _rk6(x, u, h, w):
     """Steps of the sixth-order formula (_RK6_A, _RK6_B) of at most the substep setting."""
     p, G, settings, K, y, tmp, _, ws = _split(w)
@@ -216,7 +217,7 @@ def _rk6(x, u, h, w):
     return _finish(x, y)
 
 
-@njit(_KERNEL, cache=True)
+@njit(cache=True)
 def _dopri5(x, u, h, w):
     """Adaptive Dormand-Prince 5(4) over [0, h], first trial step the dt setting, which receives
     the next one; the evaluations setting receives the number of right-hand sides."""
@@ -272,7 +273,8 @@ def _dopri5(x, u, h, w):
 _KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
 
 
-@njit("void(float64[::1], float64[::1])", cache=True)
+
+@njit(cache=True)
 def derived_outputs(y, w):
     """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model._outputs), with
     the constants and work arrays of the integrator's work array w."""
@@ -310,8 +312,12 @@ class Integrator:
         w[W_P:W_G], w[W_G:W_SET] = P.packed, P.gram.ravel()
         substep = self.rk6_max_substep if self.method == "rk6" else self.max_substep
         w[W_SET:W_SET + 5] = substep, self.rtol, self.atol, self.dt, self.max_steps
-        #: kernel(x, u, h, work) -> status: the compiled step, x advanced in place
-        self.kernel = _KERNELS[self.method]
+        compiled(_KERNELS[self.method], _KERNEL)  # now, not at the first step
+
+    @property
+    def kernel(self):
+        """kernel(x, u, h, work) -> status: the compiled step, x advanced in place (_KERNEL)."""
+        return compiled(_KERNELS[self.method], _KERNEL)
 
     def advance(self, x, u, h: float, out=None) -> np.ndarray:
         """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds,

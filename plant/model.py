@@ -37,6 +37,8 @@ plain-numpy interface.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -53,8 +55,17 @@ N_P = P_W + 8  # entries of PlantParams.packed
 # ---- compiled kernels --------------------------------------------------------------------------
 #
 # The kernels allocate nothing: they work in the views of one float array (_views), which an
-# integrator allocates once (its work array) and the plain interface once per call. Their parts
-# are inlined into them (inline="always"), which saves the calls' overhead at this size.
+# integrator allocates once (its work array) and the plain interface once per call. The large
+# parts (kinematics, mass matrix, solve) are compiled once and called; the small ones are inlined.
+
+@functools.cache
+def compiled(kernel, signature: str):
+    """The compiled function of a kernel (a numba dispatcher) for one signature, loaded from
+    numba's cache or compiled, once per process: only what a run uses is compiled. It is called
+    without numba's dispatch (which types every argument at every call: about 0.1 us each), so it
+    must be given exactly the signature's types (arrays float64[::1]: 1-D, C-contiguous)."""
+    return kernel.compile(signature)
+
 
 WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernels' work array
 
@@ -118,7 +129,7 @@ def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add):
             Jdt[k, r + 1] = ds * py - s * om * uy
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _kinematics(x, p, y, Jt, Jdt):
     """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8), written into
     y and, transposed, into Jt, Jdt (8x16) at their nonzero entries."""
@@ -165,11 +176,10 @@ def _kinematics(x, p, y, Jt, Jdt):
 # convective accelerations 2 ds/dt om_f u' - s om_f^2 u of the terms, is formed in the base's
 # frame.
 
-@njit(cache=True, inline="always")
-def _mass_and_h_into(x, p, G, ws):
-    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into the workspace ws
-    (the closed form above)."""
-    D, h, sums = ws[4], ws[5], ws[9]
+@njit(cache=True)
+def _mass_and_h_into(x, p, G, D, h, sums):
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into D and h (the
+    closed form above; sums: 9x8 of scratch)."""
     lb, l1 = p[P_L0] + x[0], p[P_L1]
     d11, d12, d21, d22 = x[4], x[5], x[6], x[7]
     v = x[N_Q:]
@@ -271,11 +281,11 @@ def _mass_and_h_into(x, p, G, ws):
 def _mass_and_h(x, p, G):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
     ws = _workspace()
-    _mass_and_h_into(x, p, G, ws)
+    _mass_and_h_into(x, p, G, ws[4], ws[5], ws[9])
     return ws[4], ws[5]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ldl_solve_into(A, z, W, dinv):
     """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
     (in place of LAPACK) by A = L diag(d) L^T: W (8x8) receives L diag(d) in its lower triangle,
@@ -304,8 +314,8 @@ def _ldl_solve_into(A, z, W, dinv):
 @njit(cache=True)
 def _derivative(x, u, p, G, dx, ws):
     """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
-    _mass_and_h_into(x, p, G, ws)
     D, h, r, W, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
+    _mass_and_h_into(x, p, G, D, h, ws[9])
     sigma1 = x[8] - x[2]
     sigma2 = x[9] - x[3]
     tau1 = p[P_KM] * sigma1

@@ -11,7 +11,7 @@ import numpy as np
 from ..contract import IntegrationError, StepError, Unit
 from .declaration import PLANT_VARIABLES, STATE_NAMES, plant_unit_params
 from .integrate import Integrator, derived_outputs
-from .model import N_X
+from .model import N_X, compiled
 
 
 class PlantUnit(Unit):
@@ -35,6 +35,7 @@ class PlantUnit(Unit):
     def _bind(self) -> None:
         """The integrator's kernel and work array, for step (one compiled call, 4 arguments)."""
         self._kernel, self._work = self.integrator.kernel, self.integrator.work
+        self._outputs_kernel = compiled(derived_outputs, "void(float64[::1], float64[::1])")
 
     @property
     def x(self) -> np.ndarray:
@@ -51,7 +52,7 @@ class PlantUnit(Unit):
 
     def refresh_outputs(self) -> None:
         if not self._derived:
-            derived_outputs(self.y, self._work)
+            self._outputs_kernel(self.y, self._work)
             self._derived = True
 
     def set_state(self, state) -> None:
