@@ -54,12 +54,13 @@ def best_of(n_repeat, fn):
 
 @njit(cache=True)
 def _rhs_loop(x, u, p, G, n):
-    """n right-hand sides inside compiled code (the state nudged so nothing is hoisted)."""
+    """n right-hand sides inside compiled code, inlined as rk6's kernel has it (the state nudged
+    so nothing is hoisted)."""
     dx = np.empty(model.N_X)
     ws = model._workspace()
     y = x.copy()
     for _ in range(n):
-        model._derivative(y, u, p, G, dx, ws)
+        model._rhs(y, u, p, G, dx, ws)
         y[model.N_Q + 1] += 1e-12 * dx[0]
     return dx
 

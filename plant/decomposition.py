@@ -17,7 +17,7 @@ import scipy.linalg
 
 from numba import njit
 
-from .model import (N_Q, P_KD, _ldl_solve_into, _mass_and_h_into, _state, _workspace, coriolis_matrix,
+from .model import (N_Q, P_KD, _ldl_solve_into, _mass_and_h_at, _state, _workspace, coriolis_matrix,
                     mass_matrix)
 from .params import DEFAULT_PARAMS, PlantParams
 
@@ -98,8 +98,8 @@ def _base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
     With dq_b = 0, H dq = h, so H_ba dq = h_b and H_aa dq = h_a; N12 / N11 is the first row of
     D^-1 divided by its first entry.
     """
+    _mass_and_h_at(x, p, G, ws)
     D, h, n = ws[4], ws[5], ws[6]
-    _mass_and_h_into(x, p, G, D, h, ws[9])
     n[:] = 0.0  # e_0, then the first column of D^-1
     n[0] = 1.0
     _ldl_solve_into(D, n, ws[7], ws[8])

@@ -37,7 +37,7 @@ from numba import njit
 
 from ..contract import IntegrationError, ParameterError
 from .declaration import METHODS, check_integrator
-from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _views, compiled
+from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _rhs, _views, compiled
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Dormand-Prince 5(4) tableau.
@@ -198,14 +198,14 @@ def _rk6(x, u, h, w):
     dt = h / n
     y[:] = x[:N_X]
     for _ in range(n):
-        _derivative(y, u, p, G, K[0], ws)
-        for s in range(1, 7):
-            for i in range(N_X):
+        tmp[:] = y
+        for s in range(7):  # (one call of the right-hand side, which is inlined here)
+            for i in range(N_X if s > 0 else 0):
                 acc = 0.0
                 for j in range(s):
                     acc += _RK6_A[s, j] * K[j, i]
                 tmp[i] = y[i] + dt * acc
-            _derivative(tmp, u, p, G, K[s], ws)
+            _rhs(tmp, u, p, G, K[s], ws)
         for i in range(N_X):
             acc = 0.0
             for j in range(7):

@@ -55,8 +55,9 @@ N_P = P_W + 8  # entries of PlantParams.packed
 # ---- compiled kernels --------------------------------------------------------------------------
 #
 # The kernels allocate nothing: they work in the views of one float array (_views), which an
-# integrator allocates once (its work array) and the plain interface once per call. The large
-# parts (kinematics, mass matrix, solve) are compiled once and called; the small ones are inlined.
+# integrator allocates once (its work array) and the plain interface once per call. The parts of
+# the right-hand side are inlined into it (inline="always": the shapes of the views are then
+# known where they are used), and it into rk6's kernel at one place.
 
 @functools.cache
 def compiled(kernel, signature: str):
@@ -176,7 +177,7 @@ def _kinematics(x, p, y, Jt, Jdt):
 # convective accelerations 2 ds/dt om_f u' - s om_f^2 u of the terms, is formed in the base's
 # frame.
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mass_and_h_into(x, p, G, D, h, sums):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into D and h (the
     closed form above; sums: 9x8 of scratch)."""
@@ -278,14 +279,21 @@ def _mass_and_h_into(x, p, G, D, h, sums):
 
 
 @njit(cache=True)
-def _mass_and_h(x, p, G):
-    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
-    ws = _workspace()
+def _mass_and_h_at(x, p, G, ws):
+    """_mass_and_h_into into the work arrays ws, compiled once for the callers other than the
+    right-hand side."""
     _mass_and_h_into(x, p, G, ws[4], ws[5], ws[9])
-    return ws[4], ws[5]
 
 
 @njit(cache=True)
+def _mass_and_h(x, p, G):
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
+    ws = _workspace()
+    _mass_and_h_at(x, p, G, ws)
+    return ws[4], ws[5]
+
+
+@njit(cache=True, inline="always")
 def _ldl_solve_into(A, z, W, dinv):
     """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
     (in place of LAPACK) by A = L diag(d) L^T: W (8x8) receives L diag(d) in its lower triangle,
@@ -314,6 +322,12 @@ def _ldl_solve_into(A, z, W, dinv):
 @njit(cache=True)
 def _derivative(x, u, p, G, dx, ws):
     """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
+    _rhs(x, u, p, G, dx, ws)
+
+
+@njit(cache=True, inline="always")
+def _rhs(x, u, p, G, dx, ws):
+    """_derivative, inlined where it is called (rk6's kernel: once)."""
     D, h, r, W, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
     _mass_and_h_into(x, p, G, D, h, ws[9])
     sigma1 = x[8] - x[2]
