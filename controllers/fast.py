@@ -44,7 +44,7 @@ from numba import njit
 from ..plant.decomposition import _base_manifold_into, fast_model
 from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, _views, compiled, rest_state
 from ..contract import StepError
-from .kernels import matrix, pack, vector
+from .kernels import matrix, matvec, pack, vector
 from .params import FastParams
 from .sampled import Predictor, dlqr, plant_linear_model, zoh
 from .slow import lqr
@@ -174,7 +174,7 @@ def _fast_output(u, y, data):
         dev[3] = (sigma2 - tau_ns2 / K_m2) * scale[3]
         dev[4] = (x[18] - x[12]) * scale[4]
         dev[5] = (x[19] - x[13]) * scale[5]
-        np.dot(K_f, dev[0:6], dev[6:8])
+        matvec(K_f, dev[0:6], dev[6:8])
         tau_nf1, tau_nf2 = -dev[6], -dev[7]
     tau_n1 = tau_ns1 + tau_nf1
     tau_n2 = tau_ns2 + tau_nf2

@@ -7,6 +7,9 @@ controller hands its per-step kernel everything it works with besides its inputs
 packed: :func:`pack` copies the arrays into one float array after a header of (offset, rows,
 columns) per array, and :func:`matrix` / :func:`vector` give array i back inside the kernel as
 a view. The values, their layout (C order) and so the arithmetic are those of the arrays packed.
+The kernels' matrix-vector products are plain loops (:func:`matvec`): at these sizes numba's
+call into BLAS costs more than the product, and BLAS's order of summation depends on its build
+and on the processor.
 """
 
 from __future__ import annotations
@@ -39,3 +42,13 @@ def vector(data, i):
     """Array i of pack(), as a flat view."""
     o = int(data[3 * i])
     return data[o:o + int(data[3 * i + 1]) * int(data[3 * i + 2])]
+
+
+@njit(cache=True, inline="always")
+def matvec(A, x, out):
+    """out = A x, each entry summed in column order."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = s

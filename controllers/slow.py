@@ -44,7 +44,7 @@ from numba import njit
 from ..plant.decomposition import slow_model
 from ..plant.model import compiled, rest_state
 from ..contract import StepError
-from .kernels import matrix, pack, vector
+from .kernels import matrix, matvec, pack, vector
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
 from .sampled import Predictor, dlqr, zoh
 
@@ -183,9 +183,9 @@ def _slow_sample(t, t_law, m, y, data):
         qs[i], qs[7 + i] = m[6 + i], m[10 + i]
     for i in range(3):
         qs[4 + i], qs[11 + i] = qd[i] - m[i], dqd[i] - m[3 + i]
-    np.dot(K_s, qs, F)
+    matvec(K_s, qs, F)
     if enable_rc:
-        np.dot(C, w, rc)
+        matvec(C, w, rc)
     else:
         rc[:] = 0.0
     if t_law == t:
@@ -210,14 +210,21 @@ def _slow_sample(t, t_law, m, y, data):
 
 @njit(cache=True)
 def _slow_advance(data):
-    """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH)."""
+    """w <- Ad w + Bd last: the linear states over one step with s_r and F held (ZOH). Per axis i
+    the states are z_0 and blocks of two, (z_k, dz_k) for each harmonic and (e_h, de_h), which
+    move on their own (A is block diagonal, so is Ad), driven by the axis's s_r (last[i]) or, for
+    e_h, its F (last[3 + i]): the products skip the zeros of Ad and Bd."""
     w, scratch = vector(data, _W), vector(data, _SCRATCH)
-    n = w.size
-    Aw, Bl = scratch[32:32 + n], scratch[32 + n:32 + 2 * n]
-    np.dot(matrix(data, _AD), w, Aw)
-    np.dot(matrix(data, _BD), vector(data, _LAST), Bl)
-    for i in range(n):
-        w[i] = Aw[i] + Bl[i]
+    Ad, Bd, last = matrix(data, _AD), matrix(data, _BD), vector(data, _LAST)
+    eh = int(vector(data, _SETTINGS)[_EH])
+    w_new = scratch[32:32 + w.size]
+    for i in range(3):
+        w_new[i] = Ad[i, i] * w[i] + Bd[i, i] * last[i]
+        for b in range(3, eh + 1, 6):
+            z, dz, u = b + i, b + 3 + i, i if b < eh else 3 + i
+            w_new[z] = (Ad[z, z] * w[z] + Ad[z, dz] * w[dz]) + Bd[z, u] * last[u]
+            w_new[dz] = (Ad[dz, z] * w[z] + Ad[dz, dz] * w[dz]) + Bd[dz, u] * last[u]
+    w[:] = w_new
 
 
 @njit(cache=True)
@@ -253,7 +260,7 @@ class SlowController:
         # (Ad, Bd: those of the step, set by _discretize)
         self._data, views = pack(*traj, self.K_s, self._C, self.gains, np.zeros((n, n)),
                                  np.zeros((n, 6)), settings, np.zeros(n), np.zeros(6),
-                                 np.zeros(32 + 2 * n))
+                                 np.zeros(32 + n))
         self._Ad, self._Bd, self._w = views[_AD], views[_BD], views[_W]
         self._step = compiled(_slow_step, _STEP)
         self._h = None
