@@ -30,15 +30,27 @@ def metric_signals(scenario) -> dict:
     return out
 
 
-def torque_bound(scenario) -> list | None:
-    """k0 + k1 + k2 + gamma (eq. 49) of the first SlowRLC unit of the scenario, or None."""
-    for spec in scenario.components.values():
-        if spec.builtin and spec.fmu == "SlowRLC":
-            from ..controllers import input_bound
-            from ..controllers.units import SlowUnit
+def _slow_unit(scenario):
+    """The first SlowRLC unit of the scenario (its component spec), or None."""
+    return next((s for s in scenario.components.values() if s.builtin and s.fmu == "SlowRLC"), None)
 
-            return input_bound(SlowUnit(**spec.parameters).slow_params()).tolist()
-    return None
+
+def torque_bound(scenario) -> list | None:
+    """k0 + k1 + k2 + gamma (eq. 49), one per axis, of the first SlowRLC unit of the scenario, or
+    None."""
+    spec = _slow_unit(scenario)
+    if spec is None:
+        return None
+    from ..controllers import input_bound
+    from ..controllers.units import SlowUnit
+
+    return input_bound(SlowUnit(**spec.parameters).slow_params()).tolist()
+
+
+def has_torque_bound(scenario) -> bool:
+    """Whether torque_bound(scenario) is not None, without computing it (which loads the plant's
+    compiled kernels)."""
+    return _slow_unit(scenario) is not None
 
 
 #: the signals derived from the recorded ones, which a scenario's [[checks]] may name

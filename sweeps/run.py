@@ -26,7 +26,7 @@ from ..cosim.components import ENGINES
 from ..cosim.results import prepare_output_dir, write_json
 from . import checks as sweep_checks
 from . import designs
-from .cluster import dask_client
+from .cluster import dask_client, start_local_workers
 from .load import load_sweep
 from .table import RunsFile, columns, finished_runs, metric_columns, row
 
@@ -82,6 +82,7 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     fingerprint). log: called with lines for the user (the dashboard address, the counts).
     Raises ScenarioError for a bad sweep file, engine or output folder, before any run.
     """
+    lap = _Laps()
     sweep = load_sweep(source)
     if engine not in ENGINES:
         raise ScenarioError(sweep.source, [f"engine: unknown engine {engine!r} (one of {', '.join(ENGINES)})"])
@@ -91,18 +92,36 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     out = prepare_output_dir(out_dir or RESULTS_ROOT / sweep.name, sweep.source)
     digest = fingerprint(sweep, engine)
     todo = _todo(out, sweep, cols, digest, resume, len(runs))
+    lap("validation")
+    if todo and scheduler is None:
+        start_local_workers()  # they load in their own process while this one goes on
     fmus = _prepare_engine(sweep, scenario, engine, fmu_dir, log)
     earlier = _earlier(out) if len(todo) < len(runs) else {}
     info = {**earlier, **_info(sweep, engine, digest, len(runs), out)}
     write_json(out / "sweep.json", {**info, "status": "running"})
-    start = time.perf_counter() - earlier.get("wall_time_s", 0.0)
+    lap("preparation")
     if todo:
         with dask_client(scheduler, workers) as client, RunsFile(out / "runs.csv", cols) as table:
             info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
                         dashboard=client.dashboard_link)
             (log or (lambda line: None))(f"dashboard: {client.dashboard_link}")
-            _execute(client, sweep, runs, todo, table, engine, fmus, _warm_overrides(sweep), digest, progress)
-    return _finish(out, sweep, info, time.perf_counter() - start, plots)
+            lap("cluster")
+            _execute(client, sweep, runs, todo, table, engine, fmus, _warm_overrides(sweep), digest, progress, lap)
+        lap("close")
+    return _finish(out, sweep, info, earlier.get("wall_time_s", 0.0), plots, lap)
+
+
+class _Laps(dict):
+    """name -> seconds since the previous lap: where a sweep's wall time went (sweep.json's
+    ``phases_s``: this invocation's)."""
+
+    def __init__(self):
+        super().__init__()
+        self.start = self._last = time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self[name], self._last = now - self._last, now
 
 
 def _todo(out: Path, sweep, cols, digest: str, resume: bool, n: int) -> list[int]:
@@ -161,15 +180,16 @@ def _warm_overrides(sweep) -> dict:
     return {**sweep.probe_overrides, "experiment.stop_time": stop, "events": [], "checks": []}
 
 
-def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, digest, progress) -> None:
-    """Submit the runs in ``todo`` and append each row as it arrives."""
+def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, digest, progress, lap) -> None:
+    """Warm the workers up, submit the runs in ``todo`` and append each row as it arrives."""
     from distributed import as_completed
     from tqdm import tqdm
 
     from .worker import WarmUp, run_one
 
     plugin = WarmUp(f"flexrobot-warm-up-{digest[:12]}", str(sweep.scenario), warm, engine, fmus)
-    client.register_plugin(plugin)
+    client.register_plugin(plugin)  # returns when every worker ran it
+    lap("warm_up")
     token = uuid.uuid4().hex[:8]
     futures = {client.submit(run_one, str(sweep.scenario), runs[i].overrides, engine, fmus,
                              key=f"flexrobot-run-{token}-{i}", pure=False, priority=-i): i for i in todo}
@@ -187,6 +207,7 @@ def _execute(client, sweep, runs, todo, table: RunsFile, engine, fmus, warm, dig
     finally:
         bar.close()
         client.unregister_worker_plugin(plugin.name)
+    lap("runs")
 
 
 def _lost(fut) -> dict:
@@ -213,8 +234,9 @@ def _info(sweep, engine: str, digest: str, n: int, out: Path) -> dict:
                          "diverged_above": c.diverged_above}, "runs": n}
 
 
-def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
-    """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json and report.html."""
+def _finish(out: Path, sweep, info: dict, wall_before: float, plots: bool, lap: _Laps):
+    """Read runs.csv back, evaluate the checks, draw the plots, write sweep.json and report.html.
+    wall_before: the wall time of the invocations before this one (--resume)."""
     import pandas as pd
 
     table = pd.read_csv(out / "runs.csv", engine="python")  # Python's float(): exact round trip
@@ -230,7 +252,10 @@ def _finish(out: Path, sweep, info: dict, wall: float, plots: bool):
         files += [p.name for p in plot_sweep(table, [p.key for p in sweep.parameters], out,
                                              design=sweep.design, title=sweep.name, classify=classify)]
     outcomes = table["outcome"].value_counts()
+    lap("finish")
+    wall = wall_before + time.perf_counter() - lap.start
     info.update(status="done" if len(table) == info["runs"] else "incomplete", wall_time_s=wall,  # all invocations
+                phases_s=dict(lap),
                 counts={"rows": len(table), "completed": int(table["completed"].sum()),
                         "stopped": int((~table["completed"].astype(bool)).sum()),
                         "passed": int(table["passed"].sum()),

@@ -36,12 +36,14 @@ def flatten(metrics: dict) -> dict:
 
 def metric_columns(scenario) -> list[str]:
     """The metric columns of every run of ``scenario``: its metrics on stand-in signals of two
-    samples (which signals exist, not their values, decides the metrics)."""
-    from ..robot.metrics import metric_signals, metrics, signals, torque_bound
+    samples and a stand-in eq. 49 bound where it has one (which signals exist and whether there
+    is a bound, not their values, decide the metrics)."""
+    from ..robot.metrics import AXES, has_torque_bound, metric_signals, metrics, signals
 
     refs = metric_signals(scenario)
     sig = signals({ref: np.zeros(2) for ref in refs.values()}, refs)
-    return list(flatten(metrics(np.array([0.0, 1.0]), sig, torque_bound(scenario))))
+    bound = [0.0] * len(AXES) if has_torque_bound(scenario) else None
+    return list(flatten(metrics(np.array([0.0, 1.0]), sig, bound)))
 
 
 def columns(sweep, metric_cols: list[str]) -> list[str]:

@@ -6,7 +6,9 @@ kernels (numba, loaded from its disk cache or compiled), each FMU extracted once
 kept loaded (:func:`flexrobot.cosim.components.fmu.extracted`), the imported modules. The plugin
 runs one short run of the sweep's scenario when the worker starts (also a worker that replaces a
 lost one), so the runs that follow pay none of it; the FMUs themselves are built once, in the
-client, before anything is submitted, and every worker loads those files.
+client, before anything is submitted, and every worker loads those files. A local cluster's
+workers start with the modules and the units' kernels loaded already (:mod:`.preload`): there
+the plugin's run costs what is left, mostly the FMUs' extraction.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import asyncio
 import atexit
 import logging
+import multiprocessing.util
 import os
 import shutil
 import time
@@ -54,17 +57,25 @@ class WarmUp(WorkerPlugin):
         if result["metrics"] is None:  # the sweep's runs will say why, row by row
             log.warning("flexrobot warm-up run failed: %s", result["stop_reason"])
         if self.args[2] == "fmpy":
+            # a forked worker (the local cluster's) leaves by os._exit: no atexit handler runs
+            # there, multiprocessing's finalizers do
+            multiprocessing.util.Finalize(None, _remove_extracted_fmus, exitpriority=0)
             atexit.register(_leave_before_fmu_teardown)
+
+
+def _remove_extracted_fmus() -> None:
+    from ..cosim.components.fmu import extracted_folders
+
+    for folder in extracted_folders():
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _leave_before_fmu_teardown() -> None:
     """pythonfmu 0.7.0's binaries can corrupt the heap when the interpreter tears them down
     (glibc then prints 'free(): corrupted ...'; tests/fmu_worker.py leaves early for the same
-    reason). Registered last, this runs first at exit: it removes the extracted FMUs, which the
-    skipped handlers would have, and leaves the worker process before the teardown."""
-    from ..cosim.components.fmu import extracted_folders
-
-    for folder in extracted_folders():
-        shutil.rmtree(folder, ignore_errors=True)
+    reason). Registered last, this runs first at the exit of a spawned worker (``dask worker``'s):
+    it removes the extracted FMUs, which the skipped handlers would have, and leaves the worker
+    process before the teardown."""
+    _remove_extracted_fmus()
     logging.shutdown()
     os._exit(0)

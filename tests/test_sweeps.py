@@ -301,10 +301,17 @@ scenario = "paper-ilrci"
 
 
 
+def local_workers() -> list:
+    """The live worker processes of this process's local clusters: those its forkserver forked."""
+    import psutil
+
+    servers = [c for c in psutil.Process().children() if "multiprocessing.forkserver" in " ".join(c.cmdline())]
+    return [w for s in servers for w in s.children() if w.status() != psutil.STATUS_ZOMBIE]
+
+
 @pytest.mark.slow
 def test_a_run_whose_workers_die_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
     import dask
-    import psutil
 
     path = write(tmp_path, """name = "dying"
 scenario = "paper-ilrci"
@@ -325,7 +332,7 @@ scenario = "paper-ilrci"
         while rows_of(out / "runs.csv") < 1 and time.monotonic() < deadline:
             time.sleep(0.05)
         assert rows_of(out / "runs.csv") < 5, "the sweep ended before its worker could be killed"
-        workers = [c for c in psutil.Process().children() if "spawn_main" in " ".join(c.cmdline())]
+        workers = local_workers()
         assert len(workers) == 1
         workers[0].kill()
         thread.join(timeout=300)
