@@ -8,6 +8,8 @@ internal error: a short line, the traceback with ``--debug``), 2 the user's mist
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import re
 import shutil
 import sys
@@ -153,6 +155,10 @@ def _animate(args) -> int:
 def _sweep(args) -> int:
     from ..sweeps import run_sweep
 
+    # At exit, after the other handlers (registered later, they run first): frozen, the objects of
+    # Dask, bokeh, pandas and matplotlib are freed without a last collection over them, and the
+    # prompt is back half a second sooner. Every file is closed by then.
+    atexit.register(gc.freeze)
     table = run_sweep(args.sweep, scheduler=args.scheduler, workers=args.workers, engine=args.engine,
                       out_dir=args.out, resume=args.resume, fmu_dir=args.fmu_dir,
                       progress=not args.quiet and sys.stderr.isatty(), log=print)

@@ -28,6 +28,9 @@ from ..contract import UsageError
 DASHBOARD = "127.0.0.1:8787"
 #: set in the forkserver's environment: :mod:`.preload` then loads the kernels too
 PRELOAD = "FLEXROBOT_SWEEP_PRELOAD"
+#: how often a local worker's statistical profiler (the dashboard's Profile page) samples its
+#: threads; at Dask's 10 ms each run was about 5 % slower
+PROFILE_INTERVAL = "100ms"
 
 
 def start_local_workers() -> str:
@@ -77,7 +80,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, dashbo
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with dask.config.set({"distributed.worker.multiprocessing-method": start_local_workers()}), \
+    with dask.config.set({"distributed.worker.multiprocessing-method": start_local_workers(),
+                          "distributed.worker.profile.interval": PROFILE_INTERVAL}), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                          dashboard_address=dashboard, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:

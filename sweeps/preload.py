@@ -7,6 +7,7 @@ sweep's own scenario needs beyond it (the FMUs extracted and loaded, a kernel no
 steps use) is paid by the warm-up plugin (:class:`.worker.WarmUp`), once per worker.
 """
 
+import atexit
 import os
 
 import distributed.nanny  # noqa: F401 - what a worker process runs
@@ -23,3 +24,7 @@ if os.environ.get(PRELOAD):
         warm_up(units())
     except Exception:  # noqa: BLE001 - the forkserver must start whatever a unit does; the warm-up plugin tells
         pass
+    # The forkserver leaves when the process that started it does; it holds nothing to flush,
+    # so it skips the teardown of all it loaded (half a second, with the terminal's stderr open).
+    # Its forked workers inherit the handler, but they leave by os._exit before atexit runs.
+    atexit.register(os._exit, 0)

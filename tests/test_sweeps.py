@@ -32,6 +32,13 @@ def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
     return path
 
 
+def processes() -> set[int]:
+    """The processes this one started, and theirs."""
+    import psutil
+
+    return {p.pid for p in psutil.Process().children(recursive=True)}
+
+
 def rows_of(path: Path) -> int:
     return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
 
@@ -159,10 +166,12 @@ def test_a_bad_sweep_file_is_one_error_line_and_exit_2(tmp_path, capsys, case):
     params, extra, expected = BAD[case]
     path = write(tmp_path, f'name = "bad"\nscenario = "paper-ilrci"\n[parameters]\n{params}\n{extra}\n')
     out = tmp_path / "out"
+    before = processes()
     assert main(["sweep", str(path), "--out", str(out)]) == 2
     lines = capsys.readouterr().err.splitlines()
     assert lines == [f"error: {path}: {lines[0].split(': ', 2)[2]}"] and expected in lines[0], lines
     assert not out.exists()
+    assert processes() == before  # no worker, scheduler or forkserver was started
 
 
 def test_a_missing_scenario_is_named(tmp_path, capsys):
@@ -227,6 +236,35 @@ def test_local_cluster_rows_equal_run_scenario_bit_for_bit(tmp_path):
     report = (out / "report.html").read_text()  # the sweep's page: its table and its plots, inline
     assert report.count("data:image/png;base64,") == sum(f.endswith(".png") for f in info["files"]) > 0
     assert "report.html" in info["files"] and info["name"] in report
+
+
+def _loaded_kernels() -> tuple[int, set[str]]:
+    """(this process's parent, the flexrobot kernels loaded in it)."""
+    from numba.core.dispatcher import Dispatcher
+
+    return os.getppid(), {f"{name}.{k}" for name, m in list(sys.modules.items()) if name.startswith("flexrobot.")
+                          for k, obj in vars(m).items() if isinstance(obj, Dispatcher) and obj.overloads}
+
+
+@pytest.mark.slow
+def test_local_workers_are_forked_with_every_units_kernels_loaded():
+    import psutil
+
+    from flexrobot.sweeps.cluster import dask_client
+
+    with dask_client(workers=2, dashboard=None) as client:
+        found = client.run(_loaded_kernels)  # before any task: what each worker started with
+    code = (f"import json, sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+            "from test_sweeps import _loaded_kernels\nfrom flexrobot.contract.registry import units\n"
+            "from flexrobot.cosim.components import warm_up\nwarm_up(units())\n"
+            "print(json.dumps(sorted(_loaded_kernels()[1])))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    needed = set(json.loads(proc.stdout))  # what the units' first steps use, in a fresh process
+    parents, kernels = zip(*found.values())
+    forkserver = [p.pid for p in psutil.Process().children() if "multiprocessing.forkserver" in " ".join(p.cmdline())]
+    assert len(found) == 2 and set(parents) == set(forkserver) and len(forkserver) == 1
+    assert needed and all(needed <= k for k in kernels), [needed - k for k in kernels]
 
 
 # ---- a scheduler and workers started here; one of them killed mid-sweep -----------------------------
