@@ -5,8 +5,8 @@
 Prints where the plant's time goes, part by part, so that a change can be judged by them:
 
 1. the right-hand side ``state_derivative``: per call from Python, and inside the compiled kernel
-   (a compiled loop over the work-array kernel ``_derivative``), and the plant unit's derived
-   outputs (``_outputs``: sigma, end effector, E_total);
+   (a compiled loop over the work-array kernel ``derivative_into``), and the plant unit's derived
+   outputs (``outputs``: sigma, end effector, E_total);
 2. one 1 ms macro step of each integrator, on the free vibration below: right-hand-side
    evaluations per step, microseconds inside the kernel (a compiled loop over macro steps), from
    Python (``Integrator.advance``) and as the plant unit's ``do_step`` (inputs, step, outputs);
@@ -57,10 +57,10 @@ def _rhs_loop(x, u, p, G, n):
     """n right-hand sides inside compiled code, inlined as rk6's kernel has it (the state nudged
     so nothing is hoisted)."""
     dx = np.empty(model.N_X)
-    ws = model._workspace()
+    ws = model.workspace()
     y = x.copy()
     for _ in range(n):
-        model._rhs(y, u, p, G, dx, ws)
+        model.rhs_inlined(y, u, p, G, dx, ws)
         y[model.N_Q + 1] += 1e-12 * dx[0]
     return dx
 
@@ -70,7 +70,7 @@ def _outputs_loop(x, p, G, n):
     out = np.empty(5)
     y = x.copy()
     for _ in range(n):
-        model._outputs(y, p, G, out)
+        model.outputs(y, p, G, out)
         y[model.N_Q + 1] += 1e-12 * out[4]
     return out
 
@@ -136,11 +136,11 @@ def main(argv=None):
     print(f"   state_derivative: {wall / n_calls * 1e6:6.2f} us per call from Python, "
           f"{kernel / n_calls * 1e6:6.3f} us in the kernel")
     out = np.empty(5)
-    model._outputs(X0, P.packed, P.gram, out)
-    wall = best_of(repeat, lambda: [model._outputs(X0, P.packed, P.gram, out) for _ in range(n_calls)])
+    model.outputs(X0, P.packed, P.gram, out)
+    wall = best_of(repeat, lambda: [model.outputs(X0, P.packed, P.gram, out) for _ in range(n_calls)])
     _outputs_loop(X0, P.packed, P.gram, 1)
     kernel = best_of(repeat, lambda: _outputs_loop(X0, P.packed, P.gram, n_calls))
-    print(f"   _outputs:         {wall / n_calls * 1e6:6.2f} us per call from Python, "
+    print(f"   outputs:         {wall / n_calls * 1e6:6.2f} us per call from Python, "
           f"{kernel / n_calls * 1e6:6.3f} us in the kernel")
 
     print(f"\n2. one 1 ms macro step (free vibration, {n_steps} steps)")

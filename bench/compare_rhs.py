@@ -5,9 +5,9 @@
 Loads ``plant/model.py`` and ``plant/params.py`` of revision REV (a commit, branch or tag of this
 repository) as a separate package and evaluates both versions on N random states and inputs (the
 distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``, the
-work-array kernel ``_derivative`` of this tree with one work array for all the states (as an
+work-array kernel ``derivative_into`` of this tree with one work array for all the states (as an
 integrator calls it), ``mass_matrix``, ``coriolis_vector``, ``coriolis_matrix`` and the plant
-unit's derived outputs ``_outputs``. Prints, for each, the number of states where they differ
+unit's derived outputs ``outputs``. Prints, for each, the number of states where they differ
 and the largest difference in units in the last place (ulp) of the largest entry of REV's value.
 A change of the right-hand side that is meant to keep the arithmetic prints 0 differences. With
 ``--time``, also the cost of one right-hand side in both versions, inside compiled code and as
@@ -62,12 +62,18 @@ def ulps(a, b) -> float:
     return float(np.max(np.abs(a - b)) / np.spacing(np.max(np.abs(b))))
 
 
+def revision_kernel(mod, name: str):
+    """mod's kernel ``name`` (derivative_into, workspace, outputs), under its name before the
+    kernels were public (_derivative, ...) in older revisions; None where it has neither."""
+    return getattr(mod, name, None) or getattr(mod, {"derivative_into": "_derivative"}.get(name, "_" + name), None)
+
+
 def _kernel_loop(mod):
-    """A compiled loop of n right-hand sides of the model module mod (its _derivative takes a
+    """A compiled loop of n right-hand sides of the model module mod (its derivative_into takes a
     workspace where it has one)."""
-    derivative = mod._derivative
-    if hasattr(mod, "_workspace"):
-        workspace = mod._workspace
+    derivative = revision_kernel(mod, "derivative_into")
+    workspace = revision_kernel(mod, "workspace")
+    if workspace is not None:
 
         @njit
         def loop(x, u, p, G, n):
@@ -124,22 +130,22 @@ def main(argv=None):
         assert np.array_equal(p_old, P.packed) and np.array_equal(G_old, P.gram)
         rng = np.random.default_rng(20200101)
         out_new, out_old = np.empty(5), np.empty(5)
-        stats = {name: [0, 0.0] for name in ("state_derivative", "_derivative, reused", "mass_matrix",
-                                             "coriolis_vector", "coriolis_matrix", "_outputs")}
-        ws, dx = model._workspace(), np.empty(model.N_X)
+        stats = {name: [0, 0.0] for name in ("state_derivative", "derivative_into, reused", "mass_matrix",
+                                             "coriolis_vector", "coriolis_matrix", "outputs")}
+        ws, dx = model.workspace(), np.empty(model.N_X)
         for _ in range(args.states):
             x, u = random_input(rng)
-            model._outputs(x, P.packed, P.gram, out_new)
-            old._outputs(x, p_old, G_old, out_old)
-            model._derivative(x, u, P.packed, P.gram, dx, ws)
+            model.outputs(x, P.packed, P.gram, out_new)
+            revision_kernel(old, "outputs")(x, p_old, G_old, out_old)
+            model.derivative_into(x, u, P.packed, P.gram, dx, ws)
             reference = old.state_derivative(0.0, x, u, P_old)
             pairs = {
                 "state_derivative": (plant.state_derivative(0.0, x, u), reference),
-                "_derivative, reused": (dx, reference),
+                "derivative_into, reused": (dx, reference),
                 "mass_matrix": (plant.mass_matrix(x), old.mass_matrix(x, P_old)),
                 "coriolis_vector": (plant.coriolis_vector(x), old.coriolis_vector(x, P_old)),
                 "coriolis_matrix": (plant.coriolis_matrix(x), old.coriolis_matrix(x, P_old)),
-                "_outputs": (out_new, out_old),
+                "outputs": (out_new, out_old),
             }
             for name, (a, b) in pairs.items():
                 if not np.array_equal(a, b):

@@ -145,7 +145,7 @@ def _erk(x, u, p, G, h, n, A, b):
     K = np.empty((s, model.N_X))
     y = x.copy()
     tmp = np.empty(model.N_X)
-    ws = model._workspace()
+    ws = model.workspace()
     for _ in range(n):
         for st in range(s):
             for i in range(model.N_X):
@@ -153,7 +153,7 @@ def _erk(x, u, p, G, h, n, A, b):
                 for j in range(st):
                     acc += A[st, j] * K[j, i]
                 tmp[i] = y[i] + dt * acc
-            model._derivative(tmp, u, p, G, K[st], ws)
+            model.derivative_into(tmp, u, p, G, K[st], ws)
         for i in range(model.N_X):
             acc = 0.0
             for j in range(s):

@@ -41,8 +41,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..plant.decomposition import _base_manifold_into, fast_model
-from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, _views, compiled, rest_state
+from ..plant.decomposition import base_manifold_into, fast_model
+from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, compiled, rest_state, work_views
 from ..contract import StepError
 from .kernels import matrix, matvec, pack, vector
 from .params import FastParams
@@ -144,7 +144,7 @@ def _finite(ok: bool) -> None:
 # The arrays of _fast_output, packed in one (controllers.kernels), in this order: the nominal
 # plant's p and G, K_f, scale, gains = [K_c (2), K_m (2)], [enable_fast], and scratch space: the
 # state put on mu = 0 (20), [dev * scale (6), K_f (dev * scale) (2)] and the right-hand side's work
-# arrays (model._views: zeros when packed).
+# arrays (model.work_views: zeros when packed).
 _P, _G, _KF, _SCALE, _GAINS, _ENABLE, _XB, _DEV, _WS = range(9)
 
 
@@ -166,8 +166,8 @@ def _fast_output(u, y, data):
         xb[:] = x
         xb[0] = 0.0
         xb[N_Q] = 0.0
-        q_b_bar = _base_manifold_into(xb, p, G, tau_0, tau_ns1, tau_ns2,
-                                      _views(vector(data, _WS))) / p[P_KB]
+        q_b_bar = base_manifold_into(xb, p, G, tau_0, tau_ns1, tau_ns2,
+                                      work_views(vector(data, _WS))) / p[P_KB]
         dev = vector(data, _DEV)
         dev[0] = (x[0] - q_b_bar) * scale[0]
         dev[1] = x[N_Q] * scale[1]

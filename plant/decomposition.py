@@ -17,8 +17,8 @@ import scipy.linalg
 
 from numba import njit
 
-from .model import (N_Q, P_KD, _ldl_solve_into, _mass_and_h_at, _state, _workspace, coriolis_matrix,
-                    mass_matrix)
+from .model import (N_Q, P_KD, as_state, coriolis_matrix, ldl_solve_into, mass_and_h_at, mass_matrix,
+                    workspace)
 from .params import DEFAULT_PARAMS, PlantParams
 
 
@@ -32,7 +32,7 @@ def _K_c(K_c) -> np.ndarray:
 
 def _bar(x) -> np.ndarray:
     """The state on mu = 0: q_b = dq_b = 0."""
-    x = _state(x).copy()
+    x = as_state(x).copy()
     x[0] = 0.0
     x[N_Q] = 0.0
     return x
@@ -85,24 +85,24 @@ def _inverse_blocks(xb, P: PlantParams):
 
 
 @njit(cache=True)
-def _base_manifold(x, p, G, tau_0, joint_torque):
-    """_base_manifold_into with a work array of its own."""
-    return _base_manifold_into(x, p, G, tau_0, joint_torque[0], joint_torque[1], _workspace())
+def base_manifold(x, p, G, tau_0, joint_torque):
+    """base_manifold_into with a work array of its own."""
+    return base_manifold_into(x, p, G, tau_0, joint_torque[0], joint_torque[1], workspace())
 
 
 @njit(cache=True, inline="always")
-def _base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
+def base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
     """k_b q_b_bar of eq. 19 at the state x (20,) already put on mu = 0 (q_b = dq_b = 0); ws: the
     right-hand side's work arrays.
 
     With dq_b = 0, H dq = h, so H_ba dq = h_b and H_aa dq = h_a; N12 / N11 is the first row of
     D^-1 divided by its first entry.
     """
-    _mass_and_h_at(x, p, G, ws)
+    mass_and_h_at(x, p, G, ws)
     D, h, n = ws[4], ws[5], ws[6]
     n[:] = 0.0  # e_0, then the first column of D^-1
     n[0] = 1.0
-    _ldl_solve_into(D, n, ws[7], ws[8])
+    ldl_solve_into(D, n, ws[7], ws[8])
     acc = 0.0  # N12 (g - h_a), g = [tau_0, joint torques, -K_delta delta]
     acc += n[1] * (tau_0 - h[1])
     acc += n[2] * (joint_torque_1 - h[2])
@@ -125,7 +125,7 @@ def slow_manifold(x, tau_0: float, tau_ns, ddq_j, params: PlantParams | None = N
     xb = _bar(x)
     joint_torque = np.asarray(tau_ns, float) - P.J_m / (1.0 + _K_c(K_c)) * np.asarray(ddq_j, float)
     sigma_bar = joint_torque / P.K_m
-    q_b_bar = _base_manifold(xb, P.packed, P.gram, float(tau_0), joint_torque) / P.k_b
+    q_b_bar = base_manifold(xb, P.packed, P.gram, float(tau_0), joint_torque) / P.k_b
     return q_b_bar, sigma_bar
 
 
@@ -159,7 +159,7 @@ def linearized_system(x, params: PlantParams | None = None, K_c=None):
     rotor inertia is J_m (I + K_c)^-1, the compensated joints of eq. 13 (tau_n = 0).
     """
     P = DEFAULT_PARAMS if params is None else params
-    x = _state(x)
+    x = as_state(x)
     M = np.zeros((N_Q, N_Q))
     M[:8, :8] = mass_matrix(x, P)
     M[8:, 8:] = np.diag(P.J_m / (1.0 + _K_c(K_c)))

@@ -36,8 +36,8 @@ import numpy as np
 from numba import njit
 
 from ..contract import IntegrationError, ParameterError
-from .declaration import METHODS, check_integrator
-from .model import N_P, N_X, WS_SIZE, _derivative, _outputs_into, _rhs, _views, compiled
+from .declaration import check_integrator
+from .model import N_P, N_X, WS_SIZE, compiled, derivative_into, outputs_into, rhs_inlined, work_views
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Dormand-Prince 5(4) tableau.
@@ -120,7 +120,7 @@ def order_condition(A, b, tree) -> float:
 # and the input, so that a step allocates nothing and a call from Python passes few arguments
 # (numba types every argument at every call). Its layout: the plant's constants p (PlantParams.packed)
 # and G (8x8), the settings, the stages K (7 x 20), the state y being advanced, two scratch states
-# and the right-hand side's work array (model._views).
+# and the right-hand side's work array (model.work_views).
 W_P = 0
 W_G = W_P + N_P
 W_SET = W_G + 64  #: settings, in this order:
@@ -138,7 +138,7 @@ def _split(w):
     """The views of the work array w: (p, G, settings, K, y, tmp, ynew, the right-hand side's
     work arrays)."""
     return (w[W_P:W_G], w[W_G:W_SET].reshape((8, 8)), w[W_SET:W_K], w[W_K:W_Y].reshape((7, N_X)),
-            w[W_Y:W_TMP], w[W_TMP:W_NEW], w[W_NEW:W_RHS], _views(w[W_RHS:W_SIZE]))
+            w[W_Y:W_TMP], w[W_TMP:W_NEW], w[W_NEW:W_RHS], work_views(w[W_RHS:W_SIZE]))
 
 
 @njit(cache=True)
@@ -172,16 +172,16 @@ def _rk4(x, u, h, w):
     k1, k2, k3, k4 = K[0], K[1], K[2], K[3]
     y[:] = x[:N_X]
     for _ in range(n):
-        _derivative(y, u, p, G, k1, ws)
+        derivative_into(y, u, p, G, k1, ws)
         for i in range(N_X):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        _derivative(tmp, u, p, G, k2, ws)
+        derivative_into(tmp, u, p, G, k2, ws)
         for i in range(N_X):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        _derivative(tmp, u, p, G, k3, ws)
+        derivative_into(tmp, u, p, G, k3, ws)
         for i in range(N_X):
             tmp[i] = y[i] + dt * k3[i]
-        _derivative(tmp, u, p, G, k4, ws)
+        derivative_into(tmp, u, p, G, k4, ws)
         for i in range(N_X):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         for i in range(N_X):
@@ -205,7 +205,7 @@ def _rk6(x, u, h, w):
                 for j in range(s):
                     acc += _RK6_A[s, j] * K[j, i]
                 tmp[i] = y[i] + dt * acc
-            _rhs(tmp, u, p, G, K[s], ws)
+            rhs_inlined(tmp, u, p, G, K[s], ws)
         for i in range(N_X):
             acc = 0.0
             for j in range(7):
@@ -227,7 +227,7 @@ def _dopri5(x, u, h, w):
     t = 0.0
     evaluations = 1
     dt = min(dt, h)
-    _derivative(y, u, p, G, K[0], ws)
+    derivative_into(y, u, p, G, K[0], ws)
     for _ in range(int(settings[S_MAX_STEPS])):
         last = t + dt >= h * (1.0 - 1e-12)
         if last:
@@ -238,7 +238,7 @@ def _dopri5(x, u, h, w):
                 for j in range(s):
                     acc += dt * _A[s, j] * K[j, i]
                 tmp[i] = acc
-            _derivative(tmp, u, p, G, K[s], ws)
+            derivative_into(tmp, u, p, G, K[s], ws)
         evaluations += 6
         err = 0.0
         for i in range(N_X):
@@ -276,10 +276,10 @@ _KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
 
 @njit(cache=True)
 def derived_outputs(y, w):
-    """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model._outputs), with
+    """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model.outputs), with
     the constants and work arrays of the integrator's work array w."""
     p, G, _, _, _, _, _, ws = _split(w)
-    _outputs_into(y, p, G, y[N_X:], ws)
+    outputs_into(y, p, G, y[N_X:], ws)
 
 
 @dataclass

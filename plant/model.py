@@ -54,7 +54,7 @@ N_P = P_W + 8  # entries of PlantParams.packed
 
 # ---- compiled kernels --------------------------------------------------------------------------
 #
-# The kernels allocate nothing: they work in the views of one float array (_views), which an
+# The kernels allocate nothing: they work in the views of one float array (work_views), which an
 # integrator allocates once (its work array) and the plain interface once per call. The parts of
 # the right-hand side are inlined into it (inline="always": the shapes of the views are then
 # known where they are used), and it into rk6's kernel at one place.
@@ -72,7 +72,7 @@ WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernel
 
 
 @njit(cache=True)
-def _views(w):
+def work_views(w):
     """The work arrays of the kernels as views of w (WS_SIZE floats, zeros when allocated):
     y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16), dc = J dq (16); D (8x8), h (8),
     r (8: the right-hand side of eq. 9, then ddq_bojd), W (8x8) and dinv (8) of the LDL^T
@@ -83,9 +83,9 @@ def _views(w):
 
 
 @njit(cache=True)
-def _workspace():
-    """A new work array of the kernels, as its views (_views)."""
-    return _views(np.zeros(WS_SIZE))
+def workspace():
+    """A new work array of the kernels, as its views (work_views)."""
+    return work_views(np.zeros(WS_SIZE))
 
 
 # Kinematics of the coefficients (eq. 1), for the plant's derived outputs and the plain interface.
@@ -178,15 +178,55 @@ def _kinematics(x, p, y, Jt, Jdt):
 # frame.
 
 @njit(cache=True, inline="always")
-def _mass_and_h_into(x, p, G, D, h, sums):
-    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into D and h (the
-    closed form above; sums: 9x8 of scratch)."""
+def _h_into(x, p, G, h, sums, c1, s1, c12, s12):
+    """The Coriolis/centrifugal vector h (8) of eq. 9 into h, for _mass_and_h_into (the cos/sin of
+    the frames given; sums[5:9] of scratch)."""
     lb, l1 = p[P_L0] + x[0], p[P_L1]
     d11, d12, d21, d22 = x[4], x[5], x[6], x[7]
     v = x[N_Q:]
     om0 = v[1]
     om1 = om0 + v[2]
     om2 = om1 + v[3]
+    # h: a per Gram index in the base's frame (e_0 = (1, 0), e_0' = (0, 1)), then g = G a
+    ax, ay, gx, gy = sums[5], sums[6], sums[7], sums[8]
+    ax[0], ay[0] = -lb * om0 * om0, 2.0 * v[0] * om0
+    a1 = -om1 * om1
+    ax[1], ay[1] = a1 * c1, a1 * s1
+    for j in range(2):  # al e_1 + be e_1'
+        al, be = -2.0 * v[4 + j] * om1, -x[4 + j] * om1 * om1
+        ax[2 + j], ay[2 + j] = al * c1 - be * s1, al * s1 + be * c1
+    ax[4], ay[4] = ax[0] + l1 * a1 * c1, ay[0] + l1 * a1 * s1
+    a2 = -om2 * om2
+    ax[5], ay[5] = a2 * c12, a2 * s12
+    for j in range(2):
+        al, be = -2.0 * v[6 + j] * om2, -x[6 + j] * om2 * om2
+        ax[6 + j], ay[6 + j] = al * c12 - be * s12, al * s12 + be * c12
+    for n in range(8):
+        sx = 0.0
+        sy = 0.0
+        for m in range(8):
+            sx += G[n, m] * ax[m]
+            sy += G[n, m] * ay[m]
+        gx[n], gy[n] = sx, sy
+    # h_k = sum over the terms of dc/dq_k . g: e_1' = (-s1, c1), e_2' = (-s12, c12)
+    hA = lb * (gy[0] + gy[4])
+    hB = ((-s1 * gx[1] + c1 * gy[1]) + l1 * (-s1 * gx[4] + c1 * gy[4])
+          - (d11 * (c1 * gx[2] + s1 * gy[2]) + d12 * (c1 * gx[3] + s1 * gy[3])))
+    hC = (-s12 * gx[5] + c12 * gy[5]) - (d21 * (c12 * gx[6] + s12 * gy[6]) + d22 * (c12 * gx[7] + s12 * gy[7]))
+    h[0] = gx[0] + gx[4]
+    h[1] = hA + hB + hC
+    h[2] = hB + hC
+    h[3] = hC
+    h[4], h[5] = -s1 * gx[2] + c1 * gy[2], -s1 * gx[3] + c1 * gy[3]
+    h[6], h[7] = -s12 * gx[6] + c12 * gy[6], -s12 * gx[7] + c12 * gy[7]
+
+
+@njit(cache=True, inline="always")
+def _mass_and_h_into(x, p, G, D, h, sums):
+    """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8) of eq. 9, into D and h (the
+    closed form above; sums: 9x8 of scratch)."""
+    lb, l1 = p[P_L0] + x[0], p[P_L1]
+    d11, d12, d21, d22 = x[4], x[5], x[6], x[7]
     c1, s1 = np.cos(x[2]), np.sin(x[2])  # e_1 = (c1, s1) in the base's frame
     c2, s2 = np.cos(x[3]), np.sin(x[3])
     c12 = c1 * c2 - s1 * s2  # e_2 = (c12, s12)
@@ -244,57 +284,26 @@ def _mass_and_h_into(x, p, G, D, h, sums):
     for i in range(8):
         for k in range(i + 1, 8):
             D[k, i] = D[i, k]
-    # h: a per Gram index in the base's frame (e_0 = (1, 0), e_0' = (0, 1)), then g = G a
-    ax, ay, gx, gy = sums[5], sums[6], sums[7], sums[8]
-    ax[0], ay[0] = -lb * om0 * om0, 2.0 * v[0] * om0
-    a1 = -om1 * om1
-    ax[1], ay[1] = a1 * c1, a1 * s1
-    for j in range(2):  # al e_1 + be e_1'
-        al, be = -2.0 * v[4 + j] * om1, -x[4 + j] * om1 * om1
-        ax[2 + j], ay[2 + j] = al * c1 - be * s1, al * s1 + be * c1
-    ax[4], ay[4] = ax[0] + l1 * a1 * c1, ay[0] + l1 * a1 * s1
-    a2 = -om2 * om2
-    ax[5], ay[5] = a2 * c12, a2 * s12
-    for j in range(2):
-        al, be = -2.0 * v[6 + j] * om2, -x[6 + j] * om2 * om2
-        ax[6 + j], ay[6 + j] = al * c12 - be * s12, al * s12 + be * c12
-    for n in range(8):
-        sx = 0.0
-        sy = 0.0
-        for m in range(8):
-            sx += G[n, m] * ax[m]
-            sy += G[n, m] * ay[m]
-        gx[n], gy[n] = sx, sy
-    # h_k = sum over the terms of dc/dq_k . g: e_1' = (-s1, c1), e_2' = (-s12, c12)
-    hA = lb * (gy[0] + gy[4])
-    hB = ((-s1 * gx[1] + c1 * gy[1]) + l1 * (-s1 * gx[4] + c1 * gy[4])
-          - (d11 * (c1 * gx[2] + s1 * gy[2]) + d12 * (c1 * gx[3] + s1 * gy[3])))
-    hC = (-s12 * gx[5] + c12 * gy[5]) - (d21 * (c12 * gx[6] + s12 * gy[6]) + d22 * (c12 * gx[7] + s12 * gy[7]))
-    h[0] = gx[0] + gx[4]
-    h[1] = hA + hB + hC
-    h[2] = hB + hC
-    h[3] = hC
-    h[4], h[5] = -s1 * gx[2] + c1 * gy[2], -s1 * gx[3] + c1 * gy[3]
-    h[6], h[7] = -s12 * gx[6] + c12 * gy[6], -s12 * gx[7] + c12 * gy[7]
+    _h_into(x, p, G, h, sums, c1, s1, c12, s12)
 
 
 @njit(cache=True)
-def _mass_and_h_at(x, p, G, ws):
+def mass_and_h_at(x, p, G, ws):
     """_mass_and_h_into into the work arrays ws, compiled once for the callers other than the
     right-hand side."""
     _mass_and_h_into(x, p, G, ws[4], ws[5], ws[9])
 
 
 @njit(cache=True)
-def _mass_and_h(x, p, G):
+def mass_and_h(x, p, G):
     """Mass matrix D (8x8) and Coriolis/centrifugal vector h (8), eq. 9, as new arrays."""
-    ws = _workspace()
-    _mass_and_h_at(x, p, G, ws)
+    ws = workspace()
+    mass_and_h_at(x, p, G, ws)
     return ws[4], ws[5]
 
 
 @njit(cache=True, inline="always")
-def _ldl_solve_into(A, z, W, dinv):
+def ldl_solve_into(A, z, W, dinv):
     """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
     (in place of LAPACK) by A = L diag(d) L^T: W (8x8) receives L diag(d) in its lower triangle,
     dinv (8) 1 / d. A pivot that is not positive makes z all NaN."""
@@ -320,14 +329,14 @@ def _ldl_solve_into(A, z, W, dinv):
 
 
 @njit(cache=True)
-def _derivative(x, u, p, G, dx, ws):
-    """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a _workspace()."""
-    _rhs(x, u, p, G, dx, ws)
+def derivative_into(x, u, p, G, dx, ws):
+    """dx = f(x, u) (eqs. 9, 11, 12) written into dx; ws: a workspace()."""
+    rhs_inlined(x, u, p, G, dx, ws)
 
 
 @njit(cache=True, inline="always")
-def _rhs(x, u, p, G, dx, ws):
-    """_derivative, inlined where it is called (rk6's kernel: once)."""
+def rhs_inlined(x, u, p, G, dx, ws):
+    """derivative_into, inlined where it is called (rk6's kernel: once)."""
     D, h, r, W, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
     _mass_and_h_into(x, p, G, D, h, ws[9])
     sigma1 = x[8] - x[2]
@@ -340,7 +349,7 @@ def _rhs(x, u, p, G, dx, ws):
     r[3] = tau2 - h[3]
     for j in range(4):
         r[4 + j] = -p[P_KD + j] * x[4 + j] - h[4 + j]
-    _ldl_solve_into(D, r, W, dinv)
+    ldl_solve_into(D, r, W, dinv)
     dx[:N_Q] = x[N_Q:]
     dx[N_Q:N_Q + 8] = r
     dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]
@@ -350,17 +359,17 @@ def _rhs(x, u, p, G, dx, ws):
 @njit(cache=True)
 def _state_derivative(x, u, p, G, dx):
     """dx = f(x, u) written into dx, with a workspace of its own."""
-    _derivative(x, u, p, G, dx, _workspace())
+    derivative_into(x, u, p, G, dx, workspace())
 
 
 @njit(cache=True)
-def _outputs(x, p, G, out):
-    """_outputs_into with a work array of its own."""
-    _outputs_into(x, p, G, out, _workspace())
+def outputs(x, p, G, out):
+    """outputs_into with a work array of its own."""
+    outputs_into(x, p, G, out, workspace())
 
 
 @njit(cache=True, inline="always")
-def _outputs_into(x, p, G, out, ws):
+def outputs_into(x, p, G, out, ws):
     """out = [sigma_1, sigma_2, x_e, y_e, E_total] at state x: the plant unit's derived outputs;
     ws: the right-hand side's work arrays.
 
@@ -400,7 +409,7 @@ def _params(params: PlantParams | None) -> PlantParams:
     return DEFAULT_PARAMS if params is None else params
 
 
-def _state(x) -> np.ndarray:
+def as_state(x) -> np.ndarray:
     """A float64 state of 20 numbers from x; coordinates alone (8 or 10) get zero velocities."""
     x = np.asarray(x, dtype=float)
     if x.shape == (N_X,):
@@ -434,7 +443,7 @@ def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 def _coefficients(x: np.ndarray, P: PlantParams):
     """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,), as new arrays."""
-    y, Jt, Jdt = _workspace()[:3]
+    y, Jt, Jdt = workspace()[:3]
     _kinematics(x, P.packed, y, Jt, Jdt)
     return y.copy(), Jt.T.copy(), Jdt.T.copy()
 
@@ -445,19 +454,19 @@ def mass_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     x: the state or its first 8 (or 10) coordinates; velocities are not used.
     """
     P = _params(params)
-    return _mass_and_h(_state(x), P.packed, P.gram)[0]
+    return mass_and_h(as_state(x), P.packed, P.gram)[0]
 
 
 def coriolis_vector(x, params: PlantParams | None = None) -> np.ndarray:
     """h(q_bojd, dq_bojd) (8,), eq. 9, from the full state x (20,)."""
     P = _params(params)
-    return _mass_and_h(_state(x), P.packed, P.gram)[1]
+    return mass_and_h(as_state(x), P.packed, P.gram)[1]
 
 
 def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
     """H(q_bojd, dq_bojd) (8x8) of eq. 10, h = H dq_bojd, with dD/dt - 2H skew-symmetric."""
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     _, J, Jd = _coefficients(x, P)
     return (np.kron(P.gram, np.eye(2)) @ J).T @ Jd
 
@@ -465,7 +474,7 @@ def coriolis_matrix(x, params: PlantParams | None = None) -> np.ndarray:
 def kinetic_energy(x, params: PlantParams | None = None) -> float:
     """T (J), eq. 6: 1/2 dq^T D dq + 1/2 sum J_mi dq_mi^2."""
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     v = x[N_Q:]
     D = mass_matrix(x, P)
     return 0.5 * v[:8] @ D @ v[:8] + 0.5 * P.J_m @ v[8:] ** 2
@@ -474,7 +483,7 @@ def kinetic_energy(x, params: PlantParams | None = None) -> float:
 def potential_energy(x, params: PlantParams | None = None) -> float:
     """V (J), eqs. 7-8: 1/2 k_b q_b^2 + 1/2 sum k_dij delta_ij^2 + 1/2 sum k_mi sigma_i^2."""
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     sigma = x[8:10] - x[2:4]
     return 0.5 * (P.k_b * x[0] ** 2 + P.k_delta @ x[4:8] ** 2 + P.K_m @ sigma**2)
 
@@ -493,7 +502,7 @@ def angular_momentum(x, params: PlantParams | None = None) -> float:
     the generalized momentum of q_0 and it is conserved whenever tau_0 = 0.
     """
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     y, J, _ = _coefficients(x, P)
     c = y.reshape(8, 2)
     dc = (J @ x[N_Q:N_Q + 8]).reshape(8, 2)
@@ -504,14 +513,14 @@ def angular_momentum(x, params: PlantParams | None = None) -> float:
 def base_position(x, params: PlantParams | None = None) -> np.ndarray:
     """r_0 (m), the base centre of mass, with the system centre of mass at the origin (eq. 3)."""
     P = _params(params)
-    y = _coefficients(_state(x), P)[0].reshape(8, 2)
+    y = _coefficients(as_state(x), P)[0].reshape(8, 2)
     return -(P.moments @ y) / P.m
 
 
 def joint_positions(x, params: PlantParams | None = None) -> np.ndarray:
     """[O_1, O_2] (2x2, m): the joints in the inertial frame (centre of mass at the origin)."""
     P = _params(params)
-    y = _coefficients(_state(x), P)[0].reshape(8, 2)
+    y = _coefficients(as_state(x), P)[0].reshape(8, 2)
     r0 = -(P.moments @ y) / P.m
     return np.array([r0 + y[0], r0 + y[4]])
 
@@ -519,7 +528,7 @@ def joint_positions(x, params: PlantParams | None = None) -> np.ndarray:
 def end_effector_position(x, params: PlantParams | None = None) -> np.ndarray:
     """[x_e, y_e] (m): the tip of link 2, p_2(l_2) = r_0 + c_4 + l_2 e_2 (v_2(l_2) = 0)."""
     P = _params(params)
-    y = _coefficients(_state(x), P)[0].reshape(8, 2)
+    y = _coefficients(as_state(x), P)[0].reshape(8, 2)
     r0 = -(P.moments @ y) / P.m
     return r0 + y[4] + P.l_2 * y[5]
 
@@ -529,7 +538,7 @@ def link_deflection(x, link: int, s, params: PlantParams | None = None) -> np.nd
     if link not in (1, 2):
         raise ValueError(f"link must be 1 or 2, got {link!r}")
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     l = P.l_1 if link == 1 else P.l_2
     s = np.asarray(s, dtype=float)
     delta = x[4:6] if link == 1 else x[6:8]
@@ -539,6 +548,6 @@ def link_deflection(x, link: int, s, params: PlantParams | None = None) -> np.nd
 def joint_torque(x, params: PlantParams | None = None) -> np.ndarray:
     """tau = K_m sigma (N.m), eq. 12: the joint spring torques [tau_1, tau_2]."""
     P = _params(params)
-    x = _state(x)
+    x = as_state(x)
     return P.K_m * (x[8:10] - x[2:4])
 

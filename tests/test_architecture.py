@@ -170,6 +170,17 @@ def test_no_function_is_longer_than_80_lines():
     assert long == []
 
 
+def test_no_module_imports_another_modules_private_names():
+    """A name with a leading underscore is its module's own: what another module uses is public."""
+    private = []
+    for _, path in _sources():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                names = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+                if names:
+                    private.append(f"{path.relative_to(ROOT)}:{node.lineno} {', '.join(names)}")
+    assert private == []
+
 
 @pytest.mark.slow
 def test_observers_see_every_phase():

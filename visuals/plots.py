@@ -38,7 +38,7 @@ LOG_FLOOR = 1e-16
 #: an axis whose largest |value| is below SMALL or at least LARGE is drawn scaled by a power of ten
 SMALL, LARGE = 1e-2, 1e4
 #: zlib level of the PNGs: the default 6 makes ~10 % smaller files for twice the encoding time
-_COMPRESS = 3
+COMPRESS = 3
 
 # fixed layout in inches (tight_layout costs more than drawing): figure width, panel height,
 # gap between panels (room for a panel's subtitle), top (title), bottom (x label), left, right
@@ -96,7 +96,7 @@ _LOG = frozenset({"error_log10.png"})
 #: the variables any figure draws (the |error| ones are derived from q_i and qd_i)
 _USED = frozenset(v for _, _, panels in _FIGURES for _, lines, _, _ in panels for v, _, _ in lines)
 
-_STYLE = {"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8, "axes.grid": True,
+STYLE = {"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8, "axes.grid": True,
           "grid.alpha": 0.4, "grid.linestyle": "-", "lines.antialiased": True, "path.simplify": True,
           "agg.path.chunksize": 10000}
 
@@ -133,7 +133,7 @@ def plot_results(times, columns: dict[str, np.ndarray], out_dir, bounds: dict | 
                 sig[f"_abs_e_{i}"] = np.maximum(np.abs(sig[f"qd_{i}"] - sig[f"q_{i}"]), LOG_FLOOR)
     title = str(title or "").replace("$", r"\$")  # a literal title, never mathtext
     written: list[pathlib.Path] = []
-    with rc_context(_STYLE):
+    with rc_context(STYLE):
         for name, heading, panels in _FIGURES:
             panels = [p for p in panels if any(v in sig for v, _, _ in p[1])]
             if not panels:
@@ -173,7 +173,7 @@ def plot_results(times, columns: dict[str, np.ndarray], out_dir, bounds: dict | 
             fig.suptitle(heading, fontsize=10, y=1 - 0.08 / fig.get_figheight(), va="top")
             out_dir.mkdir(parents=True, exist_ok=True)
             path = out_dir / name
-            fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": _COMPRESS})
+            fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": COMPRESS})
             written.append(path)
     return written
 

@@ -22,7 +22,7 @@ import pathlib
 
 import numpy as np
 
-from .plots import DPI, _COMPRESS, _STYLE
+from .plots import COMPRESS, DPI, STYLE
 
 __all__ = ["plot_sweep"]
 
@@ -51,7 +51,7 @@ def plot_sweep(table, keys: list[str], out_dir, *, design: str = "grid", title: 
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     classify = classify or {"metric": "final_error", "converged_below": 1e-2, "diverged_above": 3.0}
-    with rc_context(_STYLE):
+    with rc_context(STYLE):
         if design == "grid" and len(keys) == 1:
             return [_metrics_figure(table, keys[0], out_dir / "metrics.png", title, classify)]
         if design == "grid" and len(keys) == 2:
@@ -81,7 +81,7 @@ def _figure(n: int, title: str, width: float = _PANEL_W, ncols: int | None = Non
 
 
 def _save(fig, path: pathlib.Path) -> pathlib.Path:
-    fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": _COMPRESS})
+    fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": COMPRESS})
     return path
 
 

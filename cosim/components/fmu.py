@@ -26,7 +26,7 @@ from fmpy.logging import addLoggerProxy
 
 from ...contract import ComponentError, FMUError, VarInfo
 
-_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 # fmpy's logger proxy keeps one Python logger per process (the last one registered), so every
 # instance shares this one, which files each message under the instance name it carries.
@@ -38,7 +38,7 @@ def _dispatch(env, instance, status, category, message):
     text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
     sink = _SINKS.get(name)
     if sink is not None:
-        sink.append(f"[{_STATUS.get(status, status)}] {text}")
+        sink.append(f"[{STATUS_NAMES.get(status, status)}] {text}")
         del sink[:-50]
 
 
@@ -52,7 +52,7 @@ addLoggerProxy(byref(_CALLBACKS))
 # issue 228 and its relatives): each FMU file is extracted once per process and its binary stays
 # loaded (an anchor handle) until the process ends; every instance of it shares that copy.
 _EXTRACTED: dict[tuple, Path] = {}
-_ANCHORS: dict[Path, object] = {}
+ANCHORS: dict[Path, object] = {}
 
 
 def extracted(path: Path, model_identifier: str) -> Path:
@@ -67,7 +67,7 @@ def extracted(path: Path, model_identifier: str) -> Path:
         _EXTRACTED[key] = unzipdir
         binary = unzipdir / "binaries" / fmpy_platform / (model_identifier + sharedLibraryExtension)
         if binary.is_file():
-            _ANCHORS[unzipdir] = CDLL(str(binary))
+            ANCHORS[unzipdir] = CDLL(str(binary))
     return unzipdir
 
 
@@ -217,7 +217,7 @@ class FMUComponent:
 
     # ---- errors --------------------------------------------------------------------------------
     def _reason(self, exc) -> str:
-        status = _STATUS.get(getattr(exc, "status", None), "error")
+        status = STATUS_NAMES.get(getattr(exc, "status", None), "error")
         detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
         return f"{exc.__class__.__name__} ({status}){': ' + detail if detail else ''}"
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from fmpy import fmi3, platform_tuple, sharedLibraryExtension
 
 from ...contract import ComponentError
-from .fmu import _ANCHORS, _STATUS, FMUComponent
+from .fmu import ANCHORS, STATUS_NAMES, FMUComponent
 
 #: fmpy's typed call of each FMI 3.0 type (an Enumeration's values are Int64)
 _TYPED = {"Float64": "Float64", "Float32": "Float32", "Enumeration": "Int64", "Boolean": "Boolean",
@@ -42,12 +42,12 @@ class FMU3Component(FMUComponent):
         super().__init__(name, path)
         self.binary = self.unzipdir / "binaries" / platform_tuple / (
             self.md.coSimulation.modelIdentifier + sharedLibraryExtension)
-        if self.unzipdir not in _ANCHORS and self.binary.is_file():  # see fmu.extracted()
-            _ANCHORS[self.unzipdir] = CDLL(str(self.binary))
+        if self.unzipdir not in ANCHORS and self.binary.is_file():  # see fmu.extracted()
+            ANCHORS[self.unzipdir] = CDLL(str(self.binary))
 
     def _log(self, env, status, category, message) -> None:
         text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
-        self.messages.append(f"[{_STATUS.get(status, status)}] {text}")
+        self.messages.append(f"[{STATUS_NAMES.get(status, status)}] {text}")
         del self.messages[:-50]
 
     # ---- typed values by name ------------------------------------------------------------------
