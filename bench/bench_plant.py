@@ -90,13 +90,13 @@ def _kernel_loop(kernel, x, u, h, work, n):
 def kernel_macro_step(settings, n, repeat):
     """(us per macro step inside compiled code, RHS evaluations per macro step) over n steps."""
     integ = plant.Integrator(**settings)
-    _kernel_loop(integ.kernel, X0, U, H, plant.Integrator(**settings).work, 1)
-    wall = best_of(repeat, lambda: _kernel_loop(integ.kernel, X0, U, H,
-                                                plant.Integrator(**settings).work, n))
+    kernel = integrate.KERNELS[integ.method]  # the dispatcher: compiled code calls it directly
+    _kernel_loop(kernel, X0, U, H, plant.Integrator(**settings).work, 1)
+    wall = best_of(repeat, lambda: _kernel_loop(kernel, X0, U, H, plant.Integrator(**settings).work, n))
     if integ.method == "dopri5":
-        return wall / n * 1e6, _kernel_loop(integ.kernel, X0, U, H, integ.work, n)[1] / n
+        return wall / n * 1e6, _kernel_loop(kernel, X0, U, H, integ.work, n)[1] / n
     max_substep = integ.rk6_max_substep if integ.method == "rk6" else integ.max_substep
-    return wall / n * 1e6, (7 if integ.method == "rk6" else 4) * integrate._substeps(H, max_substep)
+    return wall / n * 1e6, (7 if integ.method == "rk6" else 4) * integrate.substeps(H, max_substep)
 
 
 def python_macro_step(settings, n, repeat):

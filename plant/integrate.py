@@ -142,7 +142,7 @@ def _split(w):
 
 
 @njit(cache=True)
-def _substeps(h, max_substep):
+def substeps(h, max_substep):
     """The number of equal substeps no longer than max_substep that make up a step of h."""
     return max(1, math.ceil(h / max_substep * (1 - 1e-12)))
 
@@ -167,7 +167,7 @@ _KERNEL = "int64(float64[::1], float64[::1], float64, float64[::1])"
 def _rk4(x, u, h, w):
     """Classical RK4 steps of at most the substep setting."""
     p, G, settings, K, y, tmp, _, ws = _split(w)
-    n = _substeps(h, settings[S_SUBSTEP])
+    n = substeps(h, settings[S_SUBSTEP])
     dt = h / n
     k1, k2, k3, k4 = K[0], K[1], K[2], K[3]
     y[:] = x[:N_X]
@@ -194,7 +194,7 @@ def _rk4(x, u, h, w):
 def _rk6(x, u, h, w):
     """Steps of the sixth-order formula (_RK6_A, _RK6_B) of at most the substep setting."""
     p, G, settings, K, y, tmp, _, ws = _split(w)
-    n = _substeps(h, settings[S_SUBSTEP])
+    n = substeps(h, settings[S_SUBSTEP])
     dt = h / n
     y[:] = x[:N_X]
     for _ in range(n):
@@ -270,7 +270,8 @@ def _dopri5(x, u, h, w):
     return STATUS_STEP_LIMIT
 
 
-_KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
+#: method -> its step kernel (a numba dispatcher): kernel(x, u, h, work) -> status
+KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
 
 
 
@@ -312,12 +313,12 @@ class Integrator:
         w[W_P:W_G], w[W_G:W_SET] = P.packed, P.gram.ravel()
         substep = self.rk6_max_substep if self.method == "rk6" else self.max_substep
         w[W_SET:W_SET + 5] = substep, self.rtol, self.atol, self.dt, self.max_steps
-        compiled(_KERNELS[self.method], _KERNEL)  # now, not at the first step
+        compiled(KERNELS[self.method], _KERNEL)  # now, not at the first step
 
     @property
     def kernel(self):
         """kernel(x, u, h, work) -> status: the compiled step, x advanced in place (_KERNEL)."""
-        return compiled(_KERNELS[self.method], _KERNEL)
+        return compiled(KERNELS[self.method], _KERNEL)
 
     def advance(self, x, u, h: float, out=None) -> np.ndarray:
         """x(t + h) from x(t) with u = [tau_0, tau_m1, tau_m2] held over the step of h seconds,

@@ -315,7 +315,7 @@ def test_fixed_substeps_cover_the_step_exactly(settings, steps):
     a = integ.advance(integ.advance(PERTURBED, np.ones(3), 1e-3), np.ones(3), 1e-3)
     b = plant.Integrator(**settings).advance(PERTURBED, np.ones(3), 2e-3)
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
-    assert plant.integrate._substeps(1e-3, integ.rk6_max_substep if integ.method == "rk6"
+    assert plant.integrate.substeps(1e-3, integ.rk6_max_substep if integ.method == "rk6"
                                      else integ.max_substep) == steps
 
 
