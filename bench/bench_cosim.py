@@ -10,7 +10,7 @@ default rk6 plant integrator) it prints:
    what the FMUs add per step;
 2. where a macro step goes, per part (each component's inputs gathered from the bus, its step,
    which sets them, steps and writes its outputs into the bus (for an FMU one call into it), the
-   finiteness check, the recording), in both engines;
+   finiteness check, the recording with its envelope), in both engines;
 3. the master's own overhead per step, with do-nothing components of the same shape, wiring and
    recording;
 4. libcosim (libcosimpy, in a fresh process) and our master side by side on the same FMUs: the
@@ -68,7 +68,7 @@ def whole_runs(overrides, repeat, fmu_dir, full):
 def _started(scenario, comps):
     """A master on the components, set up, wired and initialized as Master.run does it."""
     m = Master(comps, scenario.connections, algorithm=scenario.algorithm, order=scenario.order,
-               record=scenario.record, record_every=scenario.record_every)
+               record=scenario.record, record_every=scenario.record_every, envelope=scenario.envelope)
     for name in m.init_order:
         comps[name].setup(scenario.components[name].parameters, scenario.start_time, scenario.stop_time)
     m._wire()

@@ -36,24 +36,24 @@ class UnitComponent:
         self.unit.time = t0
         self._step = self.unit.step
         self._initializing = True
-        self._lazy_unconnected = False  #: no connected output is lazy (bus_outputs)
+        self._current = None  #: the outputs read after every step (bus_outputs), if told
 
-    def bus_outputs(self, connected):
-        """All the unit's outputs, for the master to give them one part of its bus (see bind),
-        unless a connected output is computed only when read (y[LAZY_FROM:]): then None."""
-        unit = self.unit
-        self._lazy_unconnected = set(connected) <= set(unit.OUTPUTS[:unit.LAZY_FROM])
-        return unit.OUTPUTS if self._lazy_unconnected else None
+    def bus_outputs(self, current):
+        """All the unit's outputs, for the master to give them one part of its bus (see bind);
+        ``current``: those read after every step (connected or watched), the lazy ones of which
+        (y[LAZY_FROM:]) are then brought up to date in the bus after every step."""
+        self._current = list(current)
+        return self.unit.OUTPUTS
 
     def bind(self, inputs, outputs, out):
         """Inputs and outputs on the master's arrays: where they are all of the unit's, in order,
-        the unit's own arrays become those (no copy at a step; the lazy outputs are then brought
-        up to date in the bus when read, and no connection reads them)."""
+        the unit's own arrays become those (no copy at a step)."""
         unit = self.unit
         self._out = out
         self._outputs = np.array([unit.OUTPUTS.index(n) for n in outputs], dtype=np.intp)
-        self._refresh = unit.needs_refresh(self._outputs)
-        if tuple(outputs) == unit.OUTPUTS and (unit.LAZY_FROM is None or self._lazy_unconnected):
+        current = self._current if self._current is not None else outputs
+        self._refresh = unit.needs_refresh([unit.OUTPUTS.index(n) for n in current])
+        if tuple(outputs) == unit.OUTPUTS:
             unit.keep_outputs_in(out)
             self._outputs = None
         if tuple(inputs) == unit.INPUTS:
@@ -73,11 +73,10 @@ class UnitComponent:
         unit = self.unit
         if self._initializing:  # as the FMU does in initialization mode
             unit.outputs_in_initialization()
-        if self._outputs is None:  # the unit computes straight into the bus
-            return
         if self._refresh:
             unit.refresh_outputs()
-        unit.y.take(self._outputs, out=self._out, mode="clip")
+        if self._outputs is not None:  # (else the unit computes straight into the bus)
+            unit.y.take(self._outputs, out=self._out, mode="clip")
 
     def stepper(self):
         """do_step alone, where the inputs are the unit's own array and it computes straight into
@@ -86,10 +85,13 @@ class UnitComponent:
         if self._inputs is not None or self._outputs is not None:
             return None
         unit, step, name = self.unit, self._step, self.name
+        refresh = unit.refresh_outputs if self._refresh else None
 
         def run(t: float, h: float) -> None:
             try:
                 step(t, h)
+                if refresh is not None:
+                    refresh()
             except UnitError as exc:
                 raise ComponentError(name, t, str(exc)) from exc
             except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:

@@ -2,6 +2,8 @@
 (:class:`.observers.Recorder`): numpy's calls on a handful of values cost more than the arithmetic.
 Imported only by a recorder that keeps an envelope, so the master loads numba only then."""
 
+import functools
+
 from numba import njit
 
 
@@ -18,3 +20,10 @@ def update(bus, index, asked, work):
         if v > work[m + j]:
             work[m + j] = v
         work[2 * m + j] += v
+
+
+@functools.cache
+def updater():
+    """update compiled for the recorder's arrays, called without numba's dispatch (which types
+    every argument at every call: about 0.1 us each)."""
+    return update.compile("void(float64[::1], intp[::1], float64[::1], float64[::1])")

@@ -165,6 +165,9 @@ class Master:
         self.init_order = initialization_order(components, self.connections, self.order)
         self.observers: list[Observer] = list(observers)
         self.recorder = Recorder(record, record_every, envelope) if record or envelope else None
+        #: outputs an observer reads after every step (an envelope's): kept in the bus as the
+        #: connected ones are, so they arrive with the step's outputs (for an FMU in the same call)
+        self._watched = [tuple(ref.split(".", 1)) for ref in envelope]
         extra = [self.recorder] if self.recorder else []
         extra += [Events(events)] if events else []
         extra += [Progress(progress)] if progress is not None else []
@@ -180,9 +183,9 @@ class Master:
         self.components[component].set(names, values)
 
     def bus_slot(self, component: str, variable: str) -> int | None:
-        """Where a connected output's value is in ``bus``, current after every step (wired runs
-        only), or None for any other variable."""
-        return self._slot.get((component, variable)) if (component, variable) in self._connected else None
+        """Where a connected or watched output's value is in ``bus``, current after every step
+        (wired runs only), or None for any other variable."""
+        return self._slot.get((component, variable)) if (component, variable) in self._current else None
 
     # ---- wiring ----------------------------------------------------------------------------------
     def _wire(self) -> None:
@@ -191,11 +194,13 @@ class Master:
         comps = self.components
         numeric = [c for c in self.connections if comps[c.src].variables[c.output].type in NUMERIC]
         self._strings = [c for c in self.connections if c not in numeric]
-        self._connected = {(c.src, c.output) for c in numeric}
         outputs = {n: [] for n in comps}
-        for c in numeric:
-            if c.output not in outputs[c.src]:
-                outputs[c.src].append(c.output)
+        watched = [(n, o) for n, o in self._watched
+                   if comps[n].variables[o].causality == "output" and comps[n].variables[o].type in NUMERIC]
+        for n, o in [(c.src, c.output) for c in numeric] + watched:
+            if o not in outputs[n]:
+                outputs[n].append(o)
+        self._current = {(n, o) for n in comps for o in outputs[n]}
         for n, comp in comps.items():
             # a component that keeps all its outputs in one array (an in-process unit) gets a
             # part of the bus for all of them, and writes them there itself

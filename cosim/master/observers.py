@@ -99,14 +99,15 @@ class Recorder(Observer):
                                if master.components[comp].variables[n].type == "String"]
         self._row(master, t0)
         if self._env:
-            # values current in the bus after every step are read there, the others asked for
-            from . import envelope
+            # values current in the bus after every step (the master keeps the watched outputs
+            # there) are read there, the others asked for
+            from .envelope import updater
 
             slots = [master.bus_slot(*ref.split(".", 1)) for ref in self._env]
             in_bus = [i for i, s in enumerate(slots) if s is not None]
             asked = [i for i, s in enumerate(slots) if s is None]
-            self._update = envelope.update
-            self._bus_index = np.array([slots[i] for i in in_bus], dtype=np.intp)
+            self._update = updater()
+            self._bus, self._bus_index = master.bus, np.array([slots[i] for i in in_bus], dtype=np.intp)
             groups, start = [], 0
             for comp, (names, _) in _grouped([self._env[i] for i in asked]):  # (in groups' order)
                 groups.append((comp, names, slice(start, start + len(names))))
@@ -127,7 +128,7 @@ class Recorder(Observer):
         values = self._asked_values
         for comp, names, at in self._asked:
             values[at] = master.get(comp, names)
-        self._update(master.bus, self._bus_index, values, self._work)
+        self._update(self._bus, self._bus_index, values, self._work)
 
     def _close(self) -> None:
         """The interval's minimum, maximum and mean, recorded; a new interval begins."""
