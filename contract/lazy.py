@@ -1,4 +1,5 @@
-"""Package namespaces whose names are imported on first use (PEP 562).
+"""Package namespaces whose names are imported on first use (PEP 562), and kernels compiled on
+first use.
 
 ``plant`` and ``controllers`` export compiled code; importing them lazily lets their plain-numpy
 modules (parameters, declarations) load without compiling anything.
@@ -6,7 +7,17 @@ modules (parameters, declarations) load without compiling anything.
 
 from __future__ import annotations
 
+import functools
 import importlib
+
+
+@functools.cache
+def compiled(kernel, signature: str):
+    """The compiled function of a kernel (a numba dispatcher) for one signature, loaded from
+    numba's cache or compiled, once per process: only what a run uses is compiled. It is called
+    without numba's dispatch (which types every argument at every call: about 0.1 us each), so it
+    must be given exactly the signature's types (arrays float64[::1]: 1-D, C-contiguous)."""
+    return kernel.compile(signature)
 
 
 def lazy_exports(package: str, exports: dict[str, tuple[str, ...]]):

@@ -178,6 +178,12 @@ class Unit:
     def refresh_outputs(self) -> None:
         """Bring the lazy outputs y[LAZY_FROM:] up to date (a unit with LAZY_FROM overrides it)."""
 
+    def eager_outputs(self) -> bool:
+        """Asked by an engine that reads lazy outputs after every step: have each step bring
+        them up to date itself, if the unit can do that cheaper than refresh_outputs after it.
+        True if it now does (refresh_outputs after a step then has nothing to do)."""
+        return False
+
     def needs_refresh(self, index) -> bool:
         """Whether reading the outputs y[index] needs refresh_outputs() first."""
         return self.LAZY_FROM is not None and len(index) > 0 and max(index) >= self.LAZY_FROM

@@ -42,8 +42,9 @@ import numpy as np
 from numba import njit
 
 from ..plant.decomposition import base_manifold_into, fast_model
-from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, compiled, rest_state, work_views
+from ..plant.model import N_Q, N_X, P_KB, WS_SIZE, rest_state, work_views
 from ..contract import StepError
+from ..contract.lazy import compiled
 from .kernels import matrix, matvec, pack, vector
 from .params import FastParams
 from .sampled import Predictor, dlqr, one_thread, plant_linear_model, zoh

@@ -42,8 +42,9 @@ import scipy.linalg
 from numba import njit
 
 from ..plant.decomposition import slow_model
-from ..plant.model import compiled, rest_state
+from ..plant.model import rest_state
 from ..contract import StepError
+from ..contract.lazy import compiled
 from .kernels import matrix, matvec, pack, vector
 from .params import PAPER_GAINS, SlowParams  # noqa: F401 - PAPER_GAINS: part of this module's API
 from .sampled import Predictor, dlqr, one_thread, zoh

@@ -36,8 +36,9 @@ import numpy as np
 from numba import njit
 
 from ..contract import IntegrationError, ParameterError
+from ..contract.lazy import compiled
 from .declaration import check_integrator
-from .model import N_P, N_X, WS_SIZE, compiled, derivative_into, outputs_into, rhs_inlined, work_views
+from .model import N_P, N_X, WS_SIZE, derivative_into, outputs_into, rhs_inlined, work_views
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Dormand-Prince 5(4) tableau.
@@ -123,9 +124,9 @@ def order_condition(A, b, tree) -> float:
 # and the right-hand side's work array (model.work_views).
 W_P = 0
 W_G = W_P + N_P
-W_SET = W_G + 64  #: settings, in this order:
-S_SUBSTEP, S_RTOL, S_ATOL, S_DT, S_MAX_STEPS, S_EVALUATIONS = range(6)
-W_K = W_SET + 6
+W_SET = W_G + 64  #: settings, in this order (S_OUTPUTS: nonzero for derived outputs by each step):
+S_SUBSTEP, S_RTOL, S_ATOL, S_DT, S_MAX_STEPS, S_EVALUATIONS, S_OUTPUTS = range(7)
+W_K = W_SET + 7
 W_Y = W_K + 7 * N_X
 W_TMP = W_Y + N_X
 W_NEW = W_TMP + N_X
@@ -148,13 +149,24 @@ def substeps(h, max_substep):
 
 
 @njit(cache=True)
-def _finish(x, y):
-    """x[:N_X] = y if y is finite (the step succeeded); the status."""
+def _finish(x, y, p, G, settings, ws):
+    """x[:N_X] = y if y is finite (the step succeeded), then, where x has room for them and the
+    outputs setting asks for them, the derived outputs at the new state into x[N_X:]; the status."""
     for i in range(N_X):
         if not math.isfinite(y[i]):
             return STATUS_NONFINITE
     x[:N_X] = y
+    if settings[S_OUTPUTS] != 0.0 and x.size > N_X:
+        outputs_into(x, p, G, x[N_X:], ws)
     return STATUS_OK
+
+
+@njit(cache=True)
+def derived_outputs(y, w):
+    """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model.outputs), with
+    the constants and work arrays of the integrator's work array w."""
+    p, G, _, _, _, _, _, ws = _split(w)
+    outputs_into(y, p, G, y[N_X:], ws)
 
 
 # The kernels advance the state x[:N_X] in place over h with the input u held: x is written only
@@ -187,7 +199,7 @@ def _rk4(x, u, h, w):
         for i in range(N_X):
             if not math.isfinite(y[i]):
                 return STATUS_NONFINITE
-    return _finish(x, y)
+    return _finish(x, y, p, G, settings, ws)
 
 
 @njit(cache=True)
@@ -214,7 +226,7 @@ def _rk6(x, u, h, w):
         for i in range(N_X):
             if not math.isfinite(y[i]):
                 return STATUS_NONFINITE
-    return _finish(x, y)
+    return _finish(x, y, p, G, settings, ws)
 
 
 @njit(cache=True)
@@ -262,8 +274,7 @@ def _dopri5(x, u, h, w):
             if last:
                 settings[S_DT] = max(dt_next, dt)
                 settings[S_EVALUATIONS] = evaluations
-                x[:N_X] = y
-                return STATUS_OK
+                return _finish(x, y, p, G, settings, ws)
             dt = dt_next
         else:
             dt *= max(0.2, 0.9 * err ** -0.2)
@@ -273,14 +284,6 @@ def _dopri5(x, u, h, w):
 #: method -> its step kernel (a numba dispatcher): kernel(x, u, h, work) -> status
 KERNELS = {"rk6": _rk6, "rk4": _rk4, "dopri5": _dopri5}
 
-
-
-@njit(cache=True)
-def derived_outputs(y, w):
-    """y[N_X:] = [sigma_1, sigma_2, x_e, y_e, E_total] at the state y[:N_X] (model.outputs), with
-    the constants and work arrays of the integrator's work array w."""
-    p, G, _, _, _, _, _, ws = _split(w)
-    outputs_into(y, p, G, y[N_X:], ws)
 
 
 @dataclass
@@ -314,6 +317,11 @@ class Integrator:
         substep = self.rk6_max_substep if self.method == "rk6" else self.max_substep
         w[W_SET:W_SET + 5] = substep, self.rtol, self.atol, self.dt, self.max_steps
         compiled(KERNELS[self.method], _KERNEL)  # now, not at the first step
+
+    def derive_outputs(self, on: bool) -> None:
+        """Whether each step also writes the derived outputs at the new state after it, where the
+        array it advances has room for them (the plant unit's y)."""
+        self.work[W_SET + S_OUTPUTS] = float(on)
 
     @property
     def kernel(self):

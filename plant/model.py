@@ -37,7 +37,6 @@ plain-numpy interface.
 
 from __future__ import annotations
 
-import functools
 
 import numpy as np
 from numba import njit
@@ -58,15 +57,6 @@ N_P = P_W + 8  # entries of PlantParams.packed
 # integrator allocates once (its work array) and the plain interface once per call. The parts of
 # the right-hand side are inlined into it (inline="always": the shapes of the views are then
 # known where they are used), and it into rk6's kernel at one place.
-
-@functools.cache
-def compiled(kernel, signature: str):
-    """The compiled function of a kernel (a numba dispatcher) for one signature, loaded from
-    numba's cache or compiled, once per process: only what a run uses is compiled. It is called
-    without numba's dispatch (which types every argument at every call: about 0.1 us each), so it
-    must be given exactly the signature's types (arrays float64[::1]: 1-D, C-contiguous)."""
-    return kernel.compile(signature)
-
 
 WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernels' work array
 

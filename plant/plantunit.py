@@ -9,9 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..contract import IntegrationError, StepError, Unit
+from ..contract.lazy import compiled
 from .declaration import CONTINUOUS_STATES, OUTPUT_ARRAYS, PLANT_VARIABLES, STATE_NAMES, plant_unit_params
 from .integrate import Integrator, derived_outputs
-from .model import N_X, compiled, state_derivative
+from .model import N_X, state_derivative
 
 
 class PlantUnit(Unit):
@@ -25,6 +26,7 @@ class PlantUnit(Unit):
     ARRAYS = OUTPUT_ARRAYS
     LAZY_FROM = N_X
     _derived = True  #: y[N_X:] is current (before setup: the declared starts)
+    _eager = False  #: each step writes y[N_X:] (eager_outputs)
 
     def setup(self) -> None:
         v = self.values
@@ -36,6 +38,7 @@ class PlantUnit(Unit):
 
     def _bind(self) -> None:
         """The integrator's kernel and work array, for step (one compiled call, 4 arguments)."""
+        self.integrator.derive_outputs(self._eager)
         self._kernel, self._work = self.integrator.kernel, self.integrator.work
         self._outputs_kernel = compiled(derived_outputs, "void(float64[::1], float64[::1])")
 
@@ -57,6 +60,13 @@ class PlantUnit(Unit):
             self._outputs_kernel(self.y, self._work)
             self._derived = True
 
+    def eager_outputs(self) -> bool:
+        """The derived outputs computed by the step's kernel at its end (no call of its own)."""
+        self._eager = True
+        if hasattr(self, "integrator"):  # (else setup binds it)
+            self._bind()
+        return True
+
     def set_state(self, state) -> None:
         super().set_state(state)
         self._bind()  # the integrator restored is another object
@@ -76,7 +86,7 @@ class PlantUnit(Unit):
 
     def step(self, t: float, h: float) -> None:
         status = self._kernel(self.y, self.u, h, self._work)  # y[:N_X] advanced in place
-        self._derived = False
+        self._derived = self._eager and not status
         if status:
             self.check_inputs()  # a non-finite input is named as such
             try:

@@ -23,7 +23,7 @@ class UnitComponent:
         self.is_sampler = any(v.depends_on_inputs for v in self.variables.values())
         self.can_get_state = True
         self.unit = None
-        self._reads: dict = {}  #: names -> (output indices, refresh first?), or False: not all outputs
+        self._reads: dict = {}  #: names -> their reader
         self._t0 = 0.0
         self._initializing = False
 
@@ -85,7 +85,7 @@ class UnitComponent:
         if self._inputs is not None or self._outputs is not None:
             return None
         unit, step, name = self.unit, self._step, self.name
-        refresh = unit.refresh_outputs if self._refresh else None
+        refresh = unit.refresh_outputs if self._refresh and not unit.eager_outputs() else None
 
         def run(t: float, h: float) -> None:
             try:
@@ -117,25 +117,39 @@ class UnitComponent:
             raise ComponentError(self.name, t, f"{type(exc).__name__}: {exc}") from exc
 
     def get(self, names) -> list:
-        unit = self.unit
-        if self._initializing:
-            unit.outputs_in_initialization()
+        return self.reader(names)()
+
+    def reader(self, names):
+        """A function of no arguments that returns the values of ``names`` now, each call (the
+        recorder's: outputs only are read from the unit's array at once)."""
         key = tuple(names)
-        plan = self._reads.get(key)
-        if plan is None:  # outputs only: read from the array at once (the recorder's case)
-            slots = [unit.SLOTS.get(n) for n in names]
-            if all(s is not None and s[0] == "y" for s in slots):
-                index = np.array([s[1] for s in slots], dtype=np.intp)
-                plan = (index, unit.needs_refresh(index))
-            else:
-                plan = False
-            self._reads[key] = plan
-        if plan is False:
-            return [unit.fmi_value(n) for n in names]
-        index, refresh = plan
-        if refresh:
-            unit.refresh_outputs()
-        return unit.y[index].tolist()
+        read = self._reads.get(key)
+        if read is None:
+            read = self._reads[key] = self._make_reader(list(names))
+        return read
+
+    def _make_reader(self, names):
+        unit = self.unit
+        slots = [unit.SLOTS.get(n) for n in names]
+        if not all(s is not None and s[0] == "y" for s in slots):
+            def read():
+                if self._initializing:
+                    unit.outputs_in_initialization()
+                return [unit.fmi_value(n) for n in names]
+            return read
+        index = [s[1] for s in slots]
+        refresh = unit.refresh_outputs if unit.needs_refresh(index) else None
+        # side by side (the usual case): a slice, cheaper than a gather
+        at = slice(index[0], index[-1] + 1) if index == list(range(index[0], index[-1] + 1)) \
+            else np.array(index, dtype=np.intp)
+
+        def read():
+            if self._initializing:
+                unit.outputs_in_initialization()
+            if refresh is not None:
+                refresh()
+            return unit.y[at].tolist()
+        return read
 
     def set(self, names, values) -> None:
         unit = self.unit

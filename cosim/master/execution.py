@@ -26,7 +26,6 @@ outputs are valid in initialization mode (ours are) reach the same values at t0 
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -182,6 +181,14 @@ class Master:
     def set(self, component: str, names: list, values: list) -> None:
         self.components[component].set(names, values)
 
+    def reader(self, component: str, names: list):
+        """A function of no arguments that returns the values of ``names`` now, each call: the
+        component's own reader where it has one (prepared once: the recorder's)."""
+        comp = self.components[component]
+        if hasattr(comp, "reader"):
+            return comp.reader(names)
+        return lambda: comp.get(names)
+
     def bus_slot(self, component: str, variable: str) -> int | None:
         """Where a connected or watched output's value is in ``bus``, current after every step
         (wired runs only), or None for any other variable."""
@@ -191,6 +198,8 @@ class Master:
     def _wire(self) -> None:
         """Bind every component to its part of the bus (after setup: components know their
         variables' types and may allocate buffers)."""
+        from . import kernels  # (numba: only once a run is wired)
+
         comps = self.components
         numeric = [c for c in self.connections if comps[c.src].variables[c.output].type in NUMERIC]
         self._strings = [c for c in self.connections if c not in numeric]
@@ -212,7 +221,7 @@ class Master:
             offsets[n] = total
             total += len(outputs[n])
         self.bus = np.zeros(total)
-        self._ones = np.ones(total)
+        self._all_finite = kernels.all_finite()
         self._slot = {(n, o): offsets[n] + i for n in comps for i, o in enumerate(outputs[n])}
         self._ports = {}
         for n, comp in comps.items():
@@ -246,7 +255,7 @@ class Master:
     def check(self, t: float, ports=None) -> None:
         """ComponentError for the first component (in order) with a non-finite output."""
         bus = self.bus
-        if math.isfinite(bus.dot(self._ones)):  # one test for all (a sum that overflows: a closer look)
+        if self._all_finite(bus):  # one test for all (a sum that overflows: a closer look)
             return
         for port in ports or self._sequence:
             part = bus[port.out]

@@ -82,14 +82,20 @@ class Recorder(Observer):
         self.recording = Recording(list(variables))
         self.every = max(1, int(every))
         self._groups = _grouped(self.recording.columns)
+        #: per component, where its values go in a row: a slice where they are side by side
+        self._places = [slice(p[0], p[-1] + 1) if p == list(range(p[0], p[-1] + 1)) else p
+                        for _, (_, p) in self._groups]
         self._env = list(envelope)
         self.recording.envelope = {ref: ([], [], []) for ref in self._env}
 
     def _row(self, master, t):
         row = [0.0] * len(self.recording.columns)
-        for comp, (names, positions) in self._groups:
-            for p, v in zip(positions, master.get(comp, names)):
-                row[p] = v
+        for read, place in self._readers:
+            if type(place) is slice:
+                row[place] = read()
+            else:
+                for p, v in zip(place, read()):
+                    row[p] = v
         self.recording.times.append(t)
         self.recording.rows.append(row)
 
@@ -97,16 +103,18 @@ class Recorder(Observer):
         self.recording.text = [p for comp, (names, positions) in self._groups
                                for n, p in zip(names, positions)
                                if master.components[comp].variables[n].type == "String"]
+        self._readers = [(master.reader(comp, names), place)
+                         for (comp, (names, _)), place in zip(self._groups, self._places)]
         self._row(master, t0)
         if self._env:
             # values current in the bus after every step (the master keeps the watched outputs
             # there) are read there, the others asked for
-            from .envelope import updater
+            from .kernels import envelope_update
 
             slots = [master.bus_slot(*ref.split(".", 1)) for ref in self._env]
             in_bus = [i for i, s in enumerate(slots) if s is not None]
             asked = [i for i, s in enumerate(slots) if s is None]
-            self._update = updater()
+            self._update = envelope_update()
             self._bus, self._bus_index = master.bus, np.array([slots[i] for i in in_bus], dtype=np.intp)
             groups, start = [], 0
             for comp, (names, _) in _grouped([self._env[i] for i in asked]):  # (in groups' order)
