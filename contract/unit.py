@@ -179,9 +179,10 @@ class Unit:
         """Bring the lazy outputs y[LAZY_FROM:] up to date (a unit with LAZY_FROM overrides it)."""
 
     def eager_outputs(self) -> bool:
-        """Asked by an engine that reads lazy outputs after every step: have each step bring
-        them up to date itself, if the unit can do that cheaper than refresh_outputs after it.
-        True if it now does (refresh_outputs after a step then has nothing to do)."""
+        """Asked by an engine that reads lazy outputs after every step: from now on keep them
+        current in y whenever the state changes (a step, a state set), if the unit can do that
+        cheaper than refresh_outputs before each read. True if it now does (y may then be read
+        without refresh_outputs, out of initialization)."""
         return False
 
     def needs_refresh(self, index) -> bool:

@@ -205,10 +205,11 @@ class UnitSlave(Fmi2Slave):
     # itself where direct_reals says they are.
     def direct_reals(self, vrs: tuple, reading) -> tuple | None:
         """(array, its data address, positions) holding the values at vrs, when they are all
-        inputs or all outputs (read: computed at every step); else None. The unit's arrays are
-        its own for its life (its state is restored into them), so the address stays valid."""
+        inputs or all outputs (read: computed at every step, lazy ones where the unit keeps
+        them current when asked: Unit.eager_outputs); else None. The unit's arrays are its own
+        for its life (its state is restored into them), so the address stays valid."""
         plan = self._plan(vrs)
-        if plan is None or (reading and plan[2]):
+        if plan is None or (reading and plan[2] and not self.unit.eager_outputs()):
             return None
         array, index, _ = plan
         return array, array.ctypes.data, tuple(index.tolist())

@@ -50,7 +50,13 @@ class PlantUnit(Unit):
     @x.setter
     def x(self, x) -> None:
         self.y[:N_X] = x
+        self._moved()
+
+    def _moved(self) -> None:
+        """The state was set: y[N_X:] is out of date (brought up to date now if eager)."""
         self._derived = False
+        if self._eager:
+            self.refresh_outputs()
 
     def compute_initial_outputs(self) -> None:
         pass
@@ -61,16 +67,18 @@ class PlantUnit(Unit):
             self._derived = True
 
     def eager_outputs(self) -> bool:
-        """The derived outputs computed by the step's kernel at its end (no call of its own)."""
+        """The derived outputs computed by the step's kernel at its end (no call of its own) and
+        when the state is set."""
         self._eager = True
         if hasattr(self, "integrator"):  # (else setup binds it)
             self._bind()
+            self.refresh_outputs()
         return True
 
     def set_state(self, state) -> None:
         super().set_state(state)
         self._bind()  # the integrator restored is another object
-        self._derived = False
+        self._moved()
 
     # ---- continuous-time form (Model Exchange): x' = f(x, u), eqs. 9-12 -------------------------
     def continuous_states(self) -> np.ndarray:

@@ -347,3 +347,29 @@ def test_plant_unit_declares_rk6_as_default():
     assert declared["integrator"].start == "rk6" == plant.Integrator().method
     assert all(m in declared["integrator"].description for m in plant.METHODS)
     assert declared["rk6_max_substep"].start == plant.Integrator().rk6_max_substep == 1e-3
+
+
+def test_eager_derived_outputs_are_those_a_refresh_computes():
+    """Unit.eager_outputs: the step's kernel writes sigma, the end effector and E_total at its
+    end, and a state set brings them up to date: bitwise what refresh_outputs computes, so an
+    engine may read y without refreshing."""
+    from flexrobot.plant.plantunit import PlantUnit
+
+    starts = {"q_1_start": 0.7, "q_m1_start": 0.75, "dq_2_start": 0.3, "delta_11_start": 1e-3}
+    eager, lazy = PlantUnit(**starts), PlantUnit(**starts)
+    assert eager.eager_outputs()
+    for unit in (eager, lazy):
+        unit.initialize(0.0)
+    assert np.array_equal(eager.y, (lazy.refresh_outputs(), lazy.y)[1])
+    saved = None
+    for k in range(20):
+        for unit in (eager, lazy):
+            unit.u[:] = [5.0 * np.sin(k), 40.0, -30.0]
+            unit.do_step(k * 1e-3, 1e-3)
+        saved = lazy.get_state() if k == 5 else saved  # (its derived outputs out of date)
+        lazy.refresh_outputs()
+        assert np.array_equal(eager.y, lazy.y), k
+    eager.set_state(saved)
+    lazy.set_state(saved)
+    lazy.refresh_outputs()
+    assert np.array_equal(eager.y, lazy.y) and not np.array_equal(eager.y[-1], 0.0)
