@@ -142,6 +142,9 @@ class Null:
     def do_step(self, t, h):
         pass
 
+    def stepper(self):  # a step is one call, as for our units and FMUs
+        return self.do_step
+
     def get(self, names):
         return [0.0] * len(names)
 
@@ -153,7 +156,8 @@ class Null:
 
 
 def master_overhead(overrides, repeat):
-    """Section 3: seconds per step of the master alone, on the paper scenario's wiring and recording."""
+    """Section 3: seconds per step of the master alone, on the paper scenario's wiring, recording
+    and envelope."""
     sc = load_scenario(PAPER, overrides)
     comps = {}
     for name, spec in sc.components.items():
@@ -161,7 +165,7 @@ def master_overhead(overrides, repeat):
         comps[name] = Null(name, variables, any(v.depends_on_inputs for v in variables.values()))
     best = float("inf")
     for _ in range(repeat):
-        m = Master(comps, sc.connections, record=sc.record, record_every=sc.record_every)
+        m = Master(comps, sc.connections, record=sc.record, record_every=sc.record_every, envelope=sc.envelope)
         r = m.run(sc.start_time, sc.stop_time, sc.step_size, {})
         best = min(best, r.wall_time_s)
     print(f"3. the master's own overhead (do-nothing components, the same wiring and recording): "

@@ -213,11 +213,7 @@ def build_fmus(out_dir: Path | str | None = None, notify=None, fmi: str = "2") -
     """Build ``<model identifier>.fmu`` of every registered unit, FMI ``fmi`` ("2" or "3"), into
     out_dir (default build/fmus, build/fmus3); ``notify``: see compile_kernels."""
     version = VERSIONS[fmi]
-    try:
-        builder = importlib.import_module(version.builder).FmuBuilder
-    except ImportError as exc:
-        raise BuildError(f"building FMI {version.fmi} FMUs needs {version.builder.split('.')[0]} "
-                         f"(pip install -e ., which installs it)") from exc
+    builder = _fmu_builder(version)
     out = Path(out_dir or version.out)
     out.mkdir(parents=True, exist_ok=True)
     built = {}
@@ -247,6 +243,23 @@ def build_fmus(out_dir: Path | str | None = None, notify=None, fmi: str = "2") -
     info = {"fmi": version.fmi, "code_hash": digest, "loader_hash": loader_hash(fmi), "fmus": sorted(built)}
     (out / INFO_FILE).write_text(json.dumps(info, indent=2))
     return built
+
+
+def _fmu_builder(version: Version):
+    """The FmuBuilder of the version's tool, copying the tool's binaries from where it is
+    installed: an FMU of that tool instantiated in this process has put its bundled copy of the
+    package, which has no binaries, in the installed one's place (pythonfmu's builder takes them
+    from beside its own file)."""
+    package = version.builder.split(".")[0]
+    try:
+        module = importlib.import_module(version.builder)
+        installed = Path(importlib.metadata.distribution(package).locate_file(package))
+    except (ImportError, importlib.metadata.PackageNotFoundError) as exc:
+        raise BuildError(f"building FMI {version.fmi} FMUs needs {package} "
+                         f"(pip install -e ., which installs it)") from exc
+    if not (Path(module.HERE) / "resources" / "binaries").is_dir():
+        module.HERE = installed
+    return module.FmuBuilder
 
 
 def fmus_up_to_date(out_dir: Path | str = DEFAULT_OUT) -> bool:

@@ -385,3 +385,21 @@ def test_copies_unused_for_30_days_are_removed_when_a_new_one_is_made(fmu_dir, t
     folder = codecache.cached_copy(resources, digest)
     assert sorted(p.name for p in root.iterdir()) == sorted([".incoming-busy", "code-recent", folder.name])
     assert codecache.cached_copy(resources, digest) == folder  # there: made once
+
+
+@pytest.mark.slow
+def test_fmus_built_after_a_pythonfmu_fmu_ran_in_the_process_have_their_binaries(tmp_path):
+    """A pythonfmu FMU instantiated first puts its bundled copy of pythonfmu (no binaries) in the
+    installed one's place in sys.modules; the FMUs built after it still get pythonfmu's binaries."""
+    import pythonfmu
+
+    bundled = tmp_path / "resources"
+    shutil.copytree(Path(pythonfmu.__file__).parent, bundled / "pythonfmu",
+                    ignore=shutil.ignore_patterns("binaries", "__pycache__"))
+    code = (f"import sys, zipfile\nsys.path.insert(0, {str(bundled)!r})\nimport pythonfmu\n"
+            f"assert pythonfmu.__file__.startswith({str(bundled)!r})\n"
+            f"from flexrobot.cosim.build import build_fmus\nbuilt = build_fmus({str(tmp_path / 'fmus')!r})\n"
+            f"print(sorted(n for n in zipfile.ZipFile(built['SlowRLC']).namelist() if n.startswith('binaries/')))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "binaries/linux64/SlowRLC.pythonfmu.so" in proc.stdout and "binaries/linux64/SlowRLC.so" in proc.stdout

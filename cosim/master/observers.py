@@ -87,6 +87,7 @@ class Recorder(Observer):
                         for _, (_, p) in self._groups]
         self._env = list(envelope)
         self.recording.envelope = {ref: ([], [], []) for ref in self._env}
+        self._intervals = []  #: per interval closed: (the work array at its end, its values)
 
     def _row(self, master, t):
         row = [0.0] * len(self.recording.columns)
@@ -125,40 +126,41 @@ class Recorder(Observer):
             #: the envelope position of each value: the bus's, then the asked ones group by group
             self._read_order = [*in_bus, *(self._env.index(f"{c}.{n}") for c, names, _ in groups for n in names)]
             m = len(self._env)
-            self._work = np.zeros(3 * m)
-            self._work[:2 * m] = [math.inf] * m + [-math.inf] * m
-            self._n = 1
-            self._step(master)
-            self._close()
+            self._fresh = np.array([math.inf] * m + [-math.inf] * m + [0.0] * m)
+            self._work = self._fresh.copy()
+            self._intervals = []
+            self._n = 0
+            self.step_complete(master, -1, t0)  # the first interval: the value at t_0 (no row)
 
-    def _step(self, master) -> None:
-        """The values now, into the running minima, maxima and sums."""
+    def _ask(self, master) -> None:
         values = self._asked_values
         for comp, names, at in self._asked:
             values[at] = master.get(comp, names)
-        self._update(self._bus, self._bus_index, values, self._work)
-
-    def _close(self) -> None:
-        """The interval's minimum, maximum and mean, recorded; a new interval begins."""
-        m = len(self._env)
-        work = self._work.tolist()
-        for j, i in enumerate(self._read_order):
-            stats = self.recording.envelope[self._env[i]]
-            stats[0].append(work[j])
-            stats[1].append(work[m + j])
-            stats[2].append(work[2 * m + j] / self._n)
-        self._work[:2 * m] = [math.inf] * m + [-math.inf] * m
-        self._work[2 * m:] = 0.0
-        self._n = 0
 
     def step_complete(self, master, k, t):
-        if self._env:
-            self._step(master)
+        if self._env:  # the values now, into the running minima, maxima and sums
+            if self._asked:
+                self._ask(master)
+            self._update(self._bus, self._bus_index, self._asked_values, self._work)
             self._n += 1
         if (k + 1) % self.every == 0:
-            self._row(master, t)
-            if self._env:
-                self._close()
+            if k >= 0:
+                self._row(master, t)
+            if self._env:  # the interval closed, a new one begins
+                self._intervals.append((self._work.copy(), self._n))
+                self._work[:] = self._fresh
+                self._n = 0
+
+    def finished(self, master, result):
+        """The minimum, maximum and mean over each interval closed, into the recording."""
+        if not self._env or not self._intervals:
+            return
+        m = len(self._env)
+        work = np.array([w for w, _ in self._intervals])
+        n = np.array([c for _, c in self._intervals], dtype=float)
+        for j, i in enumerate(self._read_order):
+            self.recording.envelope[self._env[i]] = (work[:, j].tolist(), work[:, m + j].tolist(),
+                                                     (work[:, 2 * m + j] / n).tolist())
 
 
 class Events(Observer):
