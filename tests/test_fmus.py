@@ -403,3 +403,26 @@ def test_fmus_built_after_a_pythonfmu_fmu_ran_in_the_process_have_their_binaries
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "binaries/linux64/SlowRLC.pythonfmu.so" in proc.stdout and "binaries/linux64/SlowRLC.so" in proc.stdout
+
+
+def test_reads_of_many_sets_of_outputs_in_turn_give_each_its_values(fmu_dir):
+    """The native loader keeps where the values of its last few calls are (a step's and a
+    recorder's reads alternate): six sets of outputs read in turn, more than it keeps, each give
+    the values of one read of all of them, before and after steps."""
+    from flexrobot.cosim import FMUComponent
+
+    comp = FMUComponent("slow", fmu_dir / "SlowRLC.fmu")
+    comp.setup({}, 0.0, 1.0)
+    comp.exit_initialization()
+    outputs = [n for n, v in comp.variables.items() if v.causality == "output" and v.type == "Real"]
+    sets = [outputs[i::3] for i in range(3)] + [outputs[:4], outputs[2:9], outputs[::-1]]
+    try:
+        for k in range(3):
+            everything = dict(zip(outputs, comp.get(outputs)))
+            for _ in range(2):
+                for names in sets:
+                    assert comp.get(names) == [everything[n] for n in names], (k, names)
+            comp.do_step(k * 1e-3, 1e-3)
+        assert len(set(everything.values())) > 5  # (distinct values: a wrong place would show)
+    finally:
+        comp.terminate()

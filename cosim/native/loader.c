@@ -379,8 +379,10 @@ static struct {
     void (*clear)(void);
 } py;  /* py.clear is set last: the API is resolved */
 
-/* The value references of the last call, their tuple, and where the unit keeps their values
- * (data[index[i]], in the array owner), if it said so. */
+/* The value references of a call, their tuple, and where the unit keeps their values
+ * (data[index[i]], in the array owner), if it said so. An instance keeps those of its last KEYS
+ * different calls each way: a master's step and its recorder each ask for their own. */
+#define KEYS 4
 typedef struct {
     PyObject *tuple, *owner;
     fmi2ValueReference *vrs;
@@ -395,7 +397,8 @@ typedef struct {
 typedef struct {
     fmi2Component real;
     PyObject *slave, *set, *get, *step, *where, *queue;
-    Key set_key, get_key;
+    Key set_keys[KEYS], get_keys[KEYS];
+    unsigned next_set, next_get;  /* the key replaced by the next new call */
     fmi2Real last_successful_time;
     int initializing;  /* between fmi2EnterInitializationMode and fmi2ExitInitializationMode */
     int fatal;  /* pythonfmu answered fmi2Fatal: never called again */
@@ -502,11 +505,22 @@ static void detach(Instance *inst) {
     drop(&inst->step);
     drop(&inst->where);
     drop(&inst->queue);
-    drop_key(&inst->set_key);
-    drop_key(&inst->get_key);
+    for (int i = 0; i < KEYS; i++) {
+        drop_key(&inst->set_keys[i]);
+        drop_key(&inst->get_keys[i]);
+    }
 }
 
-/* The tuple of the value references (the last one again if they are the same); GIL held. */
+/* The key of these value references among keys, or the one to replace (the oldest). */
+static Key *find_key(Key keys[], unsigned *next, const fmi2ValueReference vr[], size_t n) {
+    for (int i = 0; i < KEYS; i++)
+        if (keys[i].tuple && keys[i].n == n && memcmp(keys[i].vrs, vr, n * sizeof *vr) == 0) return &keys[i];
+    Key *k = &keys[*next];
+    *next = (*next + 1) % KEYS;
+    return k;
+}
+
+/* The tuple of the value references (the key's again if they are its); GIL held. */
 static PyObject *key_for(Instance *inst, Key *k, const fmi2ValueReference vr[], size_t n, int reading) {
     if (k->tuple && k->n == n && memcmp(k->vrs, vr, n * sizeof *vr) == 0) return k->tuple;
     drop_key(k);
@@ -530,9 +544,10 @@ static PyObject *key_for(Instance *inst, Key *k, const fmi2ValueReference vr[], 
  * method(key, memoryview of the values); 0 when done, -1 (nothing raised any more) when the
  * method raised or could not be called: the caller then forwards the call to pythonfmu, which
  * reports it as it always does. Queued log messages are delivered by pythonfmu's own logger. */
-static int fast_call(Instance *inst, PyObject *method, Key *k, const fmi2ValueReference vr[], size_t n,
-                     fmi2Real *values, int reading) {
+static int fast_call(Instance *inst, PyObject *method, Key keys[], unsigned *next,
+                     const fmi2ValueReference vr[], size_t n, fmi2Real *values, int reading) {
     int gil = py.ensure();
+    Key *k = find_key(keys, next, vr, n);
     PyObject *key = key_for(inst, k, vr, n, reading);
     if (key && k->data && !inst->initializing) {  /* the copy the slave would make, here */
         if (reading)
@@ -648,7 +663,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Instance *inst = usable(c);
     if (!inst) return fmi2Error;
     if (n && (!vr || !v)) return refuse(inst, "fmi2SetReal");
-    if (inst->slave && n && !fast_call(inst, inst->set, &inst->set_key, vr, n, (fmi2Real *)v, 0)) return fmi2OK;
+    if (inst->slave && n && !fast_call(inst, inst->set, inst->set_keys, &inst->next_set, vr, n, (fmi2Real *)v, 0)) return fmi2OK;
     return answered(inst, real.SetReal(inst->real, vr, n, v));
 }
 
@@ -656,7 +671,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Instance *inst = usable(c);
     if (!inst) return fmi2Error;
     if (n && (!vr || !v)) return refuse(inst, "fmi2GetReal");
-    if (inst->slave && n && !fast_call(inst, inst->get, &inst->get_key, vr, n, v, 1)) return fmi2OK;
+    if (inst->slave && n && !fast_call(inst, inst->get, inst->get_keys, &inst->next_get, vr, n, v, 1)) return fmi2OK;
     return answered(inst, real.GetReal(inst->real, vr, n, v));
 }
 

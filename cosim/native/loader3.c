@@ -330,7 +330,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
                           const fmi3Float64 values[], size_t n) {
     INSTANCE(instance, "SetFloat64")
     if (inst->base.slave && nvr && n == nvr &&
-        !fast_call(&inst->base, inst->base.set, &inst->base.set_key, vr, n, (fmi3Float64 *)values, 0))
+        !fast_call(&inst->base, inst->base.set, inst->base.set_keys, &inst->base.next_set, vr, n, (fmi3Float64 *)values, 0))
         return fmi3OK;
     return seen(inst, real3.SetFloat64(REAL3(inst), vr, nvr, values, n));
 }
@@ -339,7 +339,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
                           fmi3Float64 values[], size_t n) {
     INSTANCE(instance, "GetFloat64")
     if (inst->base.slave && nvr && n == nvr &&
-        !fast_call(&inst->base, inst->base.get, &inst->base.get_key, vr, n, values, 1))
+        !fast_call(&inst->base, inst->base.get, inst->base.get_keys, &inst->base.next_get, vr, n, values, 1))
         return fmi3OK;
     return seen(inst, real3.GetFloat64(REAL3(inst), vr, nvr, values, n));
 }
