@@ -350,6 +350,8 @@ def local_workers() -> list:
 @pytest.mark.slow
 def test_a_run_whose_workers_die_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
     import dask
+    import distributed  # noqa: F401 - its configuration: dask.config.set below would otherwise
+    # take the whole "distributed" section for its own and remove it when it ends
 
     path = write(tmp_path, """name = "dying"
 scenario = "paper-ilrci"
