@@ -1,5 +1,6 @@
 """The benchmark scripts run (quickly): they must not rot. No timing is asserted."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -29,3 +30,23 @@ def test_bench_script_runs_quick(script, expected):
     assert proc.returncode == 0, proc.stderr
     for text in expected:
         assert text in proc.stdout
+
+
+def test_reference_runs_compare_tells_same_from_different(tmp_path):
+    """bench/reference_runs.py compare: byte for byte, summaries without wall times and paths."""
+    def write(root, value, wall):
+        run = root / "paper-ilrci-direct"
+        run.mkdir(parents=True)
+        (run / "results.csv").write_text(f"time,plant.q_0\n0,0\n0.01,{value!r}\n")
+        (run / "summary.json").write_text(json.dumps({"completed": True, "wall_time_s": wall}))
+
+    write(tmp_path / "a", 0.5, 1.0)
+    write(tmp_path / "b", 0.5, 2.0)
+    write(tmp_path / "c", 0.5 + 1e-12, 1.0)
+    script = str(BENCH / "reference_runs.py")
+    same = subprocess.run([sys.executable, script, "compare", str(tmp_path / "a"), str(tmp_path / "b")],
+                          capture_output=True, text=True)
+    other = subprocess.run([sys.executable, script, "compare", str(tmp_path / "a"), str(tmp_path / "c")],
+                           capture_output=True, text=True)
+    assert same.returncode == 0 and "0 difference(s)" in same.stdout, same.stdout + same.stderr
+    assert other.returncode == 1 and "DIFFERENT (largest difference 2.00e-12" in other.stdout, other.stdout
