@@ -42,8 +42,10 @@ class Algorithm:
         """CosimError when a component cannot run under this algorithm."""
 
     def bind(self, master, ports: list) -> None:
-        """Fix the master and its ports (in the plan's order) for the steps that follow."""
+        """Fix the master and its ports (in the plan's order) for the steps that follow, and what
+        a step calls: ``take`` (the bus's), ``copy_strings`` and ``check_bus`` (the master's check)."""
         self.master, self.ports = master, ports
+        self.take, self.copy_strings, self.check_bus = master.bus.take, master.copy_strings, master.check
 
     def step(self, t: float, h: float) -> None:
         """One macro step from t: every component advanced to t + h, the bus updated and checked."""

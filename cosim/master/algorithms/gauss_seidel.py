@@ -23,12 +23,11 @@ class GaussSeidel(Algorithm):
         return [loop_warning(plan.broken)] if plan.broken and order is None else []
 
     def step(self, t: float, h: float) -> None:
-        take = self.master.bus.take  # mode "clip": the indices are valid, and numpy copies no buffer
-        copy_strings = self.master.copy_strings
+        take = self.take  # mode "clip": the indices are valid, and numpy copies no buffer
         for gather, inbuf, run, strings in self.ports:
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
             if strings:
-                copy_strings(strings)
+                self.copy_strings(strings)
             run(t, h)
-        self.master.check(t + h)
+        self.check_bus(t + h)

@@ -21,13 +21,12 @@ class Jacobi(Algorithm):
         return 1 if components[connection.src].is_sampler else 0
 
     def step(self, t: float, h: float) -> None:
-        take = self.master.bus.take
-        copy_strings = self.master.copy_strings
+        take = self.take
         for gather, inbuf, _, strings in self.ports:
             if gather is not None:
                 take(gather, out=inbuf, mode="clip")
             if strings:
-                copy_strings(strings)
+                self.copy_strings(strings)
         for _, _, run, _ in self.ports:
             run(t, h)
-        self.master.check(t + h)
+        self.check_bus(t + h)
