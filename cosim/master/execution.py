@@ -6,12 +6,14 @@ these phases and wires the components to its bus; how a macro step runs, in whic
 delay each connection sees are its algorithm's (:mod:`.algorithms`: Gauss-Seidel, Jacobi,
 iterated). Recording, events and progress are observers (:mod:`.observers`).
 
-Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration) has a
-slot in one float64 array, the *bus*; each component writes its connected outputs into its part
-of the bus (``pull_outputs``) and has its connected inputs gathered from it (``push_inputs``).
-A component with a ``bus_outputs(connected)`` method (an in-process unit, which keeps all its
-outputs in one array) can ask for a part of the bus for all of them; its inputs are gathered in
-the order it declares them: it can then compute straight into the bus and read straight from it.
+Exchange. Every connected output of a numeric type (Real, Integer, Boolean, Enumeration), and
+every output an observer reads after every step (an envelope's: *watched*), has a slot in one
+float64 array, the *bus*; each component writes those outputs into its part of the bus
+(``pull_outputs``) and has its connected inputs gathered from it (``push_inputs``). A component
+with a ``bus_outputs(current)`` method (an in-process unit, which keeps all its outputs in one
+array) can ask for a part of the bus for all of them; its inputs are gathered in the order it
+declares them: it can then compute straight into the bus and read straight from it. A
+component's ``stepper()`` may make a step one call (see Component).
 String connections are copied one by one. After every step the bus is checked for non-finite
 values; the first component in the order with one is the one that failed.
 
@@ -58,6 +60,8 @@ class Component(Protocol):
     def exit_initialization(self) -> None: ...
     def do_step(self, t: float, h: float) -> None: ...
     def get(self, names: list) -> list: ...
+    # optional: get(names) as a function of no arguments, prepared once (the recorder's)
+    def reader(self, names: list): ...
     # optional: push_inputs, do_step and pull_outputs of a step in one callable (t, h), or None
     def stepper(self): ...
     def set(self, names: list, values: list) -> None: ...
