@@ -10,6 +10,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -130,6 +131,40 @@ def require(name: str) -> None:
     reason = unavailable(name)
     if reason is not None:
         pytest.skip(reason)
+
+
+def cs_model_description(identifier: str, guid: str, variables: str, outputs: str, flags: str = "") -> str:
+    """An FMI 2.0 Co-Simulation modelDescription.xml of the C FMUs built here: its ScalarVariable
+    lines, its Unknown lines of the outputs, and more CoSimulation attributes (flags)."""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{{{guid}}}"
+    generationTool="flexrobot tests (C)" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"{flags}/>
+  <ModelVariables>
+{variables}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+{outputs}
+    </Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def c_fmu(out: Path, identifier: str, source: str, macro: str, model_description: str) -> Path:
+    """out/<identifier>.fmu: tests/native_fmus/<source> compiled with -D<macro> (gcc), with the
+    model description given."""
+    import fmpy
+
+    so = out / f"{identifier}.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", f"-D{macro}", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    str(Path(__file__).parent / "native_fmus" / source), "-o", str(so)], check=True)
+    path = out / f"{identifier}.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", model_description)
+        z.write(so, f"binaries/linux64/{identifier}.so")
+    return path
 
 
 @pytest.fixture(scope="session")

@@ -13,11 +13,10 @@ import warnings
 import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 
-from conftest import require
+from conftest import c_fmu, cs_model_description, require
 from flexrobot.contract import FlexrobotWarning
 from flexrobot.cosim import ScenarioError, load_scenario
 from flexrobot.robot import run_scenario
@@ -45,20 +44,7 @@ def _model_description(identifier, variables, flags="") -> str:
         + (f'<Real start="{s}"/>' if s is not None else "<Real/>") + "</ScalarVariable>"
         for n, vr, ca, va, s in variables)
     outputs = "\n".join(f'      <Unknown index="{i + 1}"/>' for i, v in enumerate(variables) if v[2] == "output")
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{{{identifier}-0001}}"
-    generationTool="flexrobot tests (C)" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"{flags}/>
-  <ModelVariables>
-{rows}
-  </ModelVariables>
-  <ModelStructure>
-    <Outputs>
-{outputs}
-    </Outputs>
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    return cs_model_description(identifier, f"{identifier}-0001", rows, outputs, flags)
 
 
 @pytest.fixture(scope="module")
@@ -66,17 +52,8 @@ def fmus(tmp_path_factory):
     """{model identifier: path of its .fmu}, compiled from tests/native_fmus/mechanics.c."""
     require("gcc")
     out = tmp_path_factory.mktemp("native_fmus")
-    headers = Path(fmpy.__file__).parent / "c-code"
-    paths = {}
-    for identifier, (macro, variables) in MODELS.items():
-        so = out / f"{identifier}.so"
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O2", f"-D{macro}", f"-I{headers}",
-                        str(HERE / "native_fmus" / "mechanics.c"), "-o", str(so)], check=True)
-        paths[identifier] = out / f"{identifier}.fmu"
-        with zipfile.ZipFile(paths[identifier], "w") as z:
-            z.writestr("modelDescription.xml", _model_description(identifier, variables))
-            z.write(so, f"binaries/linux64/{identifier}.so")
-    return paths
+    return {identifier: c_fmu(out, identifier, "mechanics.c", macro, _model_description(identifier, variables))
+            for identifier, (macro, variables) in MODELS.items()}
 
 
 def _with_flags(fmu: Path, dest: Path, flags: str, identifier="Mass1D") -> Path:

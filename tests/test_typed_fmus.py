@@ -5,14 +5,11 @@ against what the two FMUs must give, and a failure while writing the results tha
 rest."""
 
 import csv
-import subprocess
-import zipfile
 from pathlib import Path
 
-import fmpy
 import pytest
 
-from conftest import require
+from conftest import c_fmu, cs_model_description, require
 from flexrobot.cosim.results import read_csv
 from flexrobot.robot import run_scenario
 from flexrobot.contract import ScenarioError
@@ -41,38 +38,15 @@ def _model_description(identifier, variables, dependencies) -> str:
                     f'variability="{variability}">{element}</ScalarVariable>')
     outputs = "\n".join(f'      <Unknown index="{i + 1}" dependencies="{dependencies}"/>'
                         for i, v in enumerate(variables) if v[3] == "output")
-    rows = "\n".join(rows)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{{{identifier}-0002}}"
-    generationTool="flexrobot tests (C)" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"/>
-  <ModelVariables>
-{rows}
-  </ModelVariables>
-  <ModelStructure>
-    <Outputs>
-{outputs}
-    </Outputs>
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    return cs_model_description(identifier, f"{identifier}-0002", "\n".join(rows), outputs)
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     require("gcc")
     out = tmp_path_factory.mktemp("typed_fmus")
-    headers = Path(fmpy.__file__).parent / "c-code"
-    paths = {}
-    for identifier, (macro, variables, deps) in MODELS.items():
-        so = out / f"{identifier}.so"
-        subprocess.run(["gcc", "-shared", "-fPIC", "-O2", f"-D{macro}", f"-I{headers}",
-                        str(HERE / "native_fmus" / "typed.c"), "-o", str(so)], check=True)
-        paths[identifier] = out / f"{identifier}.fmu"
-        with zipfile.ZipFile(paths[identifier], "w") as z:
-            z.writestr("modelDescription.xml", _model_description(identifier, variables, deps))
-            z.write(so, f"binaries/linux64/{identifier}.so")
-    return paths
+    return {identifier: c_fmu(out, identifier, "typed.c", macro, _model_description(identifier, variables, deps))
+            for identifier, (macro, variables, deps) in MODELS.items()}
 
 
 def _scenario(fmus, tmp_path, algorithm) -> Path:
