@@ -81,14 +81,14 @@ def _started(scenario, comps):
 def part_costs(scenario, comps, n_steps):
     """{part: us per step} of n_steps Gauss-Seidel macro steps, timed part by part."""
     m = _started(scenario, comps)
-    clock, take, h = time.perf_counter_ns, m.bus.take, scenario.step_size
+    clock, gather_into, bus, h = time.perf_counter_ns, m.gather, m.bus, scenario.step_size
     spent = {}
     for k in range(n_steps):
         t = scenario.start_time + k * h
         for name, (gather, inbuf, run, _) in zip(m.order, m.algorithm.ports):
             a = clock()
             if gather is not None:
-                take(gather, out=inbuf, mode="clip")
+                gather_into(bus, gather, inbuf)
             b = clock()
             run(t, h)
             c = clock()

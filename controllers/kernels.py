@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..contract.views import matrix_view
+
 
 def pack(*arrays) -> tuple[np.ndarray, list[np.ndarray]]:
     """(data, views): the arrays' values one after the other in one float array, after a header
@@ -30,14 +32,14 @@ def pack(*arrays) -> tuple[np.ndarray, list[np.ndarray]]:
     return data, [data[o:o + a.size].reshape(a.shape) for o, a in zip(offsets, arrays)]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def matrix(data, i):
     """Array i of pack(), as a (rows, columns) view."""
     o, r, c = int(data[3 * i]), int(data[3 * i + 1]), int(data[3 * i + 2])
-    return data[o:o + r * c].reshape((r, c))
+    return matrix_view(data[o:o + r * c], r, c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vector(data, i):
     """Array i of pack(), as a flat view."""
     o = int(data[3 * i])

@@ -38,6 +38,7 @@ from numba import njit
 from ..contract import IntegrationError, ParameterError
 from ..contract.lazy import compiled
 from .declaration import check_integrator
+from ..contract.views import matrix_view
 from .model import N_P, N_X, WS_SIZE, derivative_into, outputs_into, rhs_inlined, work_views
 from .params import DEFAULT_PARAMS, PlantParams
 
@@ -134,11 +135,11 @@ W_RHS = W_NEW + N_X
 W_SIZE = W_RHS + WS_SIZE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _split(w):
     """The views of the work array w: (p, G, settings, K, y, tmp, ynew, the right-hand side's
     work arrays)."""
-    return (w[W_P:W_G], w[W_G:W_SET].reshape((8, 8)), w[W_SET:W_K], w[W_K:W_Y].reshape((7, N_X)),
+    return (w[W_P:W_G], matrix_view(w[W_G:W_SET], 8, 8), w[W_SET:W_K], matrix_view(w[W_K:W_Y], 7, N_X),
             w[W_Y:W_TMP], w[W_TMP:W_NEW], w[W_NEW:W_RHS], work_views(w[W_RHS:W_SIZE]))
 
 

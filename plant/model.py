@@ -41,6 +41,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..contract.views import matrix_view
 from .params import DEFAULT_PARAMS, PlantParams
 
 # Layout of PlantParams.packed.
@@ -61,15 +62,15 @@ N_P = P_W + 8  # entries of PlantParams.packed
 WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernels' work array
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def work_views(w):
     """The work arrays of the kernels as views of w (WS_SIZE floats, zeros when allocated):
     y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16), dc = J dq (16); D (8x8), h (8),
     r (8: the right-hand side of eq. 9, then ddq_bojd), W (8x8) and dinv (8) of the LDL^T
     factors of D, and the sums of the closed form (9x8, _mass_and_h_into)."""
-    return (w[0:16], w[16:144].reshape((8, 16)), w[144:272].reshape((8, 16)), w[272:288],
-            w[288:352].reshape((8, 8)), w[352:360], w[360:368], w[368:432].reshape((8, 8)),
-            w[432:440], w[440:512].reshape((9, 8)))
+    return (w[0:16], matrix_view(w[16:144], 8, 16), matrix_view(w[144:272], 8, 16), w[272:288],
+            matrix_view(w[288:352], 8, 8), w[352:360], w[360:368], matrix_view(w[368:432], 8, 8),
+            w[432:440], matrix_view(w[440:512], 9, 8))
 
 
 @njit(cache=True)
@@ -277,10 +278,9 @@ def _mass_and_h_into(x, p, G, D, h, sums):
     _h_into(x, p, G, h, sums, c1, s1, c12, s12)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mass_and_h_at(x, p, G, ws):
-    """_mass_and_h_into into the work arrays ws, compiled once for the callers other than the
-    right-hand side."""
+    """_mass_and_h_into into the work arrays ws (work_views)."""
     _mass_and_h_into(x, p, G, ws[4], ws[5], ws[9])
 
 

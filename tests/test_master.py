@@ -340,3 +340,60 @@ def test_a_flexrobot_slave_alive_elsewhere_is_not_taken_for_another_fmu(toys):
     assert x1 == pytest.approx(X0 + 0.5 * (-K * X0 / M) * h * h, rel=1e-15)
     assert v1 == pytest.approx(-K * X0 / M * h, rel=1e-15)
     assert alive.unit.time == 0.0  # nothing reached it
+
+
+class _Python:
+    """A component written in Python (the master's Component protocol): one Real input u, one
+    Real output y = u + 1 after each step; bind returns what ``inbuf`` makes of its buffer."""
+
+    is_sampler, can_get_state = False, False
+
+    def __init__(self, name, inbuf=np.zeros):
+        from flexrobot.contract import VarInfo
+
+        self.name, self._make = name, inbuf
+        self.variables = {"u": VarInfo("u", "input", start=0.0), "y": VarInfo("y", "output", start=0.0)}
+
+    def setup(self, start_values, t0, t_end):
+        pass
+
+    def bind(self, inputs, outputs, out):
+        self.out, self.inbuf = out, self._make(len(inputs))
+        return self.inbuf
+
+    def push_inputs(self):
+        pass
+
+    def pull_outputs(self):
+        pass
+
+    def exit_initialization(self):
+        pass
+
+    def do_step(self, t, h):
+        self.out[:] = (self.inbuf[0] if len(self.inbuf) else 0.0) + 1.0
+
+    def get(self, names):
+        return [float(self.out[0])]
+
+    def terminate(self):
+        pass
+
+
+def _read_only(n):
+    a = np.zeros(n)
+    a.flags.writeable = False
+    return a
+
+
+def test_a_python_component_is_fed_its_inputs_and_a_wrong_input_buffer_is_named():
+    conns = [Connection("a", "y", "b", "u"), Connection("b", "y", "a", "u")]
+    ok = Master({"a": _Python("a"), "b": _Python("b")}, conns, order=["a", "b"], record=["b.y"])
+    r = ok.run(0.0, 0.003, 1e-3, {})
+    assert r.completed, r.stop_reason
+    assert [row[0] for row in r.rows] == [0.0, 2.0, 4.0, 6.0]  # b: a's y (b's last + 1) + 1
+    # (the master's compiled gather fills the array the component gave it)
+    for wrong in (lambda n: [0.0] * n, lambda n: np.zeros(n, dtype=np.float32), _read_only):
+        r = Master({"a": _Python("a"), "b": _Python("b", wrong)}, conns, order=["a", "b"]).run(0.0, 0.003, 1e-3, {})
+        assert not r.completed
+        assert "component b: bind must return a writable, contiguous float64 array of 1 values" in r.stop_reason

@@ -373,3 +373,20 @@ def test_eager_derived_outputs_are_those_a_refresh_computes():
     lazy.set_state(saved)
     lazy.refresh_outputs()
     assert np.array_equal(eager.y, lazy.y) and not np.array_equal(eager.y[-1], 0.0)
+
+
+def test_the_kernels_matrix_view_is_reshape_without_a_copy():
+    from numba import njit, typeof
+
+    from flexrobot.contract.views import matrix_view
+
+    @njit
+    def view(a, rows, cols):
+        return matrix_view(a, rows, cols)
+
+    w = np.arange(30.0)
+    v = view(w[4:16], 3, 4)
+    assert str(typeof(v)) == "array(float64, 2d, C)"
+    np.testing.assert_array_equal(v, w[4:16].reshape(3, 4))
+    v[2, 1] = -1.0  # the same data
+    assert w[4 + 2 * 4 + 1] == -1.0

@@ -54,7 +54,8 @@ class Component(Protocol):
     def setup(self, start_values: dict, t0: float, t_end: float) -> None: ...
     def bind(self, inputs: list, outputs: list, out: np.ndarray) -> np.ndarray:
         """Fix the connected (numeric) inputs and outputs; ``pull_outputs`` writes the outputs
-        into ``out``; returns the array the master fills before each ``push_inputs``."""
+        into ``out``; returns the array the master fills before each ``push_inputs`` (float64,
+        contiguous, one value per input)."""
     def push_inputs(self) -> None: ...
     def pull_outputs(self) -> None: ...
     def exit_initialization(self) -> None: ...
@@ -116,6 +117,12 @@ class _Port:
     outputs: list  #: the names of those outputs
     sources: list  #: (input position, bus position, source component) for partial gathers
     strings: list  #: its String input connections, copied one by one
+
+
+def _gatherable(inbuf, n: int) -> bool:
+    """Whether the master's compiled gather can fill inbuf with n values."""
+    return (isinstance(inbuf, np.ndarray) and inbuf.dtype == np.float64 and inbuf.shape == (n,)
+            and inbuf.flags.c_contiguous and inbuf.flags.writeable)
 
 
 def _stepper(port: _Port):
@@ -225,7 +232,8 @@ class Master:
             offsets[n] = total
             total += len(outputs[n])
         self.bus = np.zeros(total)
-        self._all_finite = kernels.all_finite()
+        #: the step loop's compiled helpers: all_finite(bus), gather(bus, positions, inbuf)
+        self.all_finite, self.gather = kernels.all_finite(), kernels.gather()
         self._slot = {(n, o): offsets[n] + i for n in comps for i, o in enumerate(outputs[n])}
         self._ports = {}
         for n, comp in comps.items():
@@ -235,6 +243,9 @@ class Master:
             ins = sorted((c for c in numeric if c.dst == n), key=lambda c: rank[c.input])
             out = slice(offsets[n], offsets[n] + len(outputs[n]))
             inbuf = comp.bind([c.input for c in ins], outputs[n], self.bus[out])
+            if ins and not _gatherable(inbuf, len(ins)):
+                raise CosimError(f"component {n}: bind must return a writable, contiguous float64 "
+                                 f"array of {len(ins)} values (its connected inputs), not {inbuf!r}")
             gather = np.array([self._slot[(c.src, c.output)] for c in ins], dtype=np.intp) if ins else None
             sources = [(i, self._slot[(c.src, c.output)], c.src) for i, c in enumerate(ins)]
             strings = [c for c in self._strings if c.dst == n]
@@ -248,7 +259,7 @@ class Master:
         given: initialization) and set them."""
         if port.gather is not None:
             if done is None:
-                self.bus.take(port.gather, out=port.inbuf, mode="clip")
+                self.gather(self.bus, port.gather, port.inbuf)
             else:
                 for i, slot, src in port.sources:
                     if src in done:
@@ -259,7 +270,7 @@ class Master:
     def check(self, t: float, ports=None) -> None:
         """ComponentError for the first component (in order) with a non-finite output."""
         bus = self.bus
-        if self._all_finite(bus):  # one test for all (a sum that overflows: a closer look)
+        if self.all_finite(bus):  # one test for all (a sum that overflows: a closer look)
             return
         for port in ports or self._sequence:
             part = bus[port.out]

@@ -19,18 +19,27 @@ def _all_finite(bus):
 
 
 @njit(cache=True)
-def _update(bus, index, asked, work):
-    """work = [minima (m), maxima (m), sums (m)] of the m = index.size + asked.size values,
-    bus[index] first, then asked: each one's running minimum, maximum and sum (an envelope's)."""
-    n = index.size
-    m = n + asked.size
+def _gather(bus, index, out):
+    """out[i] = bus[index[i]]: a component's inputs from the bus (half of numpy's take's cost)."""
+    for i in range(index.size):
+        out[i] = bus[index[i]]
+
+
+@njit(cache=True)
+def _update(bus, work):
+    """An envelope's running minimum, maximum and sum of each of m values, in one array (one
+    argument: numba unboxes each array at a call): work = [n, m, the bus positions of the first n
+    values (n), the other m - n values (asked: written by the caller), minima (m), maxima (m),
+    sums (m)]."""
+    n, m = int(work[0]), int(work[1])
+    at = 2 + m  # the minima
     for j in range(m):
-        v = bus[index[j]] if j < n else asked[j - n]
-        if v < work[j]:
-            work[j] = v
-        if v > work[m + j]:
-            work[m + j] = v
-        work[2 * m + j] += v
+        v = bus[int(work[2 + j])] if j < n else work[2 + j]
+        if v < work[at + j]:
+            work[at + j] = v
+        if v > work[at + m + j]:
+            work[at + m + j] = v
+        work[at + 2 * m + j] += v
 
 
 def all_finite():
@@ -38,6 +47,11 @@ def all_finite():
     return compiled(_all_finite, "boolean(float64[::1])")
 
 
+def gather():
+    """gather(bus, index, out), for the algorithms' input gathers (out: float64, contiguous)."""
+    return compiled(_gather, "void(float64[::1], intp[::1], float64[::1])")
+
+
 def envelope_update():
-    """update(bus, index, asked, work), for the recorder's envelope."""
-    return compiled(_update, "void(float64[::1], intp[::1], float64[::1], float64[::1])")
+    """update(bus, work), for the recorder's envelope (_update)."""
+    return compiled(_update, "void(float64[::1], float64[::1])")

@@ -115,19 +115,22 @@ class Recorder(Observer):
             slots = [master.bus_slot(*ref.split(".", 1)) for ref in self._env]
             in_bus = [i for i, s in enumerate(slots) if s is not None]
             asked = [i for i, s in enumerate(slots) if s is None]
-            self._update = envelope_update()
-            self._bus, self._bus_index = master.bus, np.array([slots[i] for i in in_bus], dtype=np.intp)
+            self._update, self._bus = envelope_update(), master.bus
             groups, start = [], 0
             for comp, (names, _) in _grouped([self._env[i] for i in asked]):  # (in groups' order)
                 groups.append((comp, names, slice(start, start + len(names))))
                 start += len(names)
             self._asked = groups
-            self._asked_values = np.zeros(len(asked))
             #: the envelope position of each value: the bus's, then the asked ones group by group
             self._read_order = [*in_bus, *(self._env.index(f"{c}.{n}") for c, names, _ in groups for n in names)]
             m = len(self._env)
-            self._fresh = np.array([math.inf] * m + [-math.inf] * m + [0.0] * m)
-            self._work = self._fresh.copy()
+            # the update's one array (kernels._update): the running values follow the bus
+            # positions and the asked values
+            self._packed = np.array([len(in_bus), m, *(slots[i] for i in in_bus), *[0.0] * len(asked),
+                                     *[math.inf] * m, *[-math.inf] * m, *[0.0] * m], dtype=float)
+            self._asked_values = self._packed[2 + len(in_bus):2 + m]
+            self._work = self._packed[2 + m:]
+            self._fresh = self._work.copy()
             self._intervals = []
             self._n = 0
             self.step_complete(master, -1, t0)  # the first interval: the value at t_0 (no row)
@@ -141,7 +144,7 @@ class Recorder(Observer):
         if self._env:  # the values now, into the running minima, maxima and sums
             if self._asked:
                 self._ask(master)
-            self._update(self._bus, self._bus_index, self._asked_values, self._work)
+            self._update(self._bus, self._packed)
             self._n += 1
         if (k + 1) % self.every == 0:
             if k >= 0:

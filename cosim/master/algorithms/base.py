@@ -4,7 +4,7 @@ fixed-step master needs).
 The master wires the components to its bus and calls the algorithm's :meth:`~Algorithm.bind` once,
 with the components' *ports* in the algorithm's order: for each component, ``(gather, inbuf,
 run, strings)``: the bus positions of its connected inputs (or None), the array they are
-gathered into, ``run(t, h)``, which sets those inputs, steps the component from t over h and
+gathered into (float64, contiguous), ``run(t, h)``, which sets those inputs, steps the component from t over h and
 writes its outputs into the bus, and its String input connections; ``master.bus`` is the bus, ``master.copy_strings(connections)`` copies String
 values, ``master.check(t)`` raises ComponentError for the first non-finite output. Then every
 macro step is one :meth:`~Algorithm.step`.
@@ -43,9 +43,12 @@ class Algorithm:
 
     def bind(self, master, ports: list) -> None:
         """Fix the master and its ports (in the plan's order) for the steps that follow, and what
-        a step calls: ``take`` (the bus's), ``copy_strings`` and ``check_bus`` (the master's check)."""
-        self.master, self.ports = master, ports
-        self.take, self.copy_strings, self.check_bus = master.bus.take, master.copy_strings, master.check
+        a step calls: ``gather(bus, positions, inbuf)``, ``copy_strings``, ``check_bus`` (the
+        master's check) and ``all_finite(bus)`` (its first, quick test: check_bus needs to be
+        called only when it is False)."""
+        self.master, self.ports, self.bus = master, ports, master.bus
+        self.gather, self.copy_strings, self.check_bus = master.gather, master.copy_strings, master.check
+        self.all_finite = master.all_finite
 
     def step(self, t: float, h: float) -> None:
         """One macro step from t: every component advanced to t + h, the bus updated and checked."""

@@ -23,11 +23,12 @@ class GaussSeidel(Algorithm):
         return [loop_warning(plan.broken)] if plan.broken and order is None else []
 
     def step(self, t: float, h: float) -> None:
-        take = self.take  # mode "clip": the indices are valid, and numpy copies no buffer
+        bus, gather_into = self.bus, self.gather
         for gather, inbuf, run, strings in self.ports:
             if gather is not None:
-                take(gather, out=inbuf, mode="clip")
+                gather_into(bus, gather, inbuf)
             if strings:
                 self.copy_strings(strings)
             run(t, h)
-        self.check_bus(t + h)
+        if not self.all_finite(bus):
+            self.check_bus(t + h)

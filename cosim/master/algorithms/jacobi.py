@@ -21,12 +21,13 @@ class Jacobi(Algorithm):
         return 1 if components[connection.src].is_sampler else 0
 
     def step(self, t: float, h: float) -> None:
-        take = self.take
+        bus, gather_into = self.bus, self.gather
         for gather, inbuf, _, strings in self.ports:
             if gather is not None:
-                take(gather, out=inbuf, mode="clip")
+                gather_into(bus, gather, inbuf)
             if strings:
                 self.copy_strings(strings)
         for _, _, run, _ in self.ports:
             run(t, h)
-        self.check_bus(t + h)
+        if not self.all_finite(bus):
+            self.check_bus(t + h)
