@@ -73,6 +73,7 @@ def _started(scenario, comps):
         comps[name].setup(scenario.components[name].parameters, scenario.start_time, scenario.stop_time)
     m._wire()
     m._initialize(scenario.start_time)
+    m._bind_steps()
     for obs in m.observers:
         obs.initialized(m, scenario.start_time)
     return m

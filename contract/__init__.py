@@ -9,7 +9,7 @@ of the units that plug in through entry points (:mod:`.registry`) and every flex
 from .errors import *  # noqa: F401,F403 - the error tree is part of the contract
 from .errors import __all__ as _errors
 from .registry import Registration, catalogue, check_parameters, declaration, unit_class, units
-from .unit import Unit, Variable, VarInfo, variable_infos, xml_value
+from .unit import STEP_ERRORS, Unit, Variable, VarInfo, variable_infos, xml_value
 
-__all__ = [*_errors, "Registration", "Unit", "VarInfo", "Variable", "catalogue", "check_parameters",
+__all__ = [*_errors, "Registration", "STEP_ERRORS", "Unit", "VarInfo", "Variable", "catalogue", "check_parameters",
            "declaration", "unit_class", "units", "variable_infos", "xml_value"]

@@ -31,7 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError, StepError
+from .errors import ParameterError, StepError, UnitError
+
+#: what a failed step raises: a unit's own error, or numpy's and numba's for bad arithmetic
+STEP_ERRORS = (UnitError, ArithmeticError, ValueError, np.linalg.LinAlgError)
 
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 CAUSALITIES = ("input", "output", "parameter")
@@ -235,6 +238,21 @@ class Unit:
     def do_step(self, t: float, h: float) -> None:
         self.step(float(t), float(h))
         self.time = t + h
+
+    def stepper(self, failed):
+        """(t, h) -> None: do_step for an engine's steps after initialization (until the unit is
+        initialized again; t and h floats), a failure (STEP_ERRORS) handed to failed(t, exc),
+        which raises. A unit whose step is one compiled call overrides it with a closure over
+        its arrays, which an engine's step then calls with no layer between."""
+        step = self.do_step
+
+        def run(t: float, h: float) -> None:
+            try:
+                step(t, h)
+            except STEP_ERRORS as exc:
+                failed(t, exc)
+
+        return run
 
     def get_state(self):
         """A deep copy of everything that evolves (values, inputs, outputs, internal state)."""

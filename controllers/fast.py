@@ -95,9 +95,11 @@ class FastController:
         mu = p.nominal.mu
         self._scale = np.array([1 / mu, 1 / np.sqrt(mu), 1 / mu, 1 / mu, 1 / np.sqrt(mu), 1 / np.sqrt(mu)])
         P = p.nominal
-        self._output = compiled(_fast_output, "boolean(float64[::1], float64[::1], float64[::1])")
-        self._data = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
-                          [p.enable_fast], np.zeros(N_X), np.zeros(8), np.zeros(WS_SIZE))[0]
+        #: kernel(u, y, data) -> False when an input is not finite: the outputs without
+        #: input_delay (_fast_output); data: everything it works with besides u and y (packed)
+        self.kernel = compiled(_fast_output, "boolean(float64[::1], float64[::1], float64[::1])")
+        self.data = pack(P.packed, P.gram, self.K_f, self._scale, np.concatenate([self.K_c, P.K_m]),
+                         [p.enable_fast], np.zeros(N_X), np.zeros(8), np.zeros(WS_SIZE))[0]
         d = p.input_delay
         self.predictor = Predictor(*plant_linear_model(p.design_pose, p.nominal), d) if d else None
         #: (d, 3) the inputs [tau_0, tau_m1, tau_m2] the plant gets over the next d steps, oldest first
@@ -106,7 +108,7 @@ class FastController:
 
     def output_into(self, u, y) -> None:
         """y from u (the class docstring); StepError when an input is not finite."""
-        _finite(_fast_output(u, y, self._data))
+        _finite(_fast_output(u, y, self.data))
 
     def output(self, x, tau_0: float, tau_ns):
         """tau_m (2,) and tau_nf (2,) from the plant state x (20,) and the slow torques."""
@@ -126,7 +128,7 @@ class FastController:
         t_k + d h (the base torque read now taken as held over the d steps); u and y: the unit's
         arrays (float64, contiguous)."""
         if self.predictor is None:
-            return _finite(self._output(u, y, self._data))
+            return _finite(self.kernel(u, y, self.data))
         hist, predicted = self.history, self._predicted
         hist[:, 0] = u[0]
         predicted[:3] = u[:3]

@@ -270,12 +270,17 @@ class SlowController:
         n = self._n
         settings = [p.boundary_layer, self._eh, p.enable_rc, p.anti_windup]
         # (Ad, Bd: those of the step, set by _discretize)
-        self._data, views = pack(*traj, self.K_s, self._C, self.gains, np.zeros((n, n)),
-                                 np.zeros((n, 6)), settings, np.zeros(n), np.zeros(6),
-                                 np.zeros(32 + n))
+        #: everything the kernel works with besides its inputs and outputs (packed: its arrays
+        #: are views of it, kept for the controller's life)
+        self.data, views = pack(*traj, self.K_s, self._C, self.gains, np.zeros((n, n)),
+                                np.zeros((n, 6)), settings, np.zeros(n), np.zeros(6),
+                                np.zeros(32 + n))
         self._Ad, self._Bd, self._w = views[_AD], views[_BD], views[_W]
-        self._step = compiled(_slow_step, _STEP)
-        self._h = None
+        #: kernel(t, m, y, data) -> -1 or the index of a non-finite entry of m: one step of
+        #: step_size (the step the linear states are discretized for: None before the first)
+        #: without input_delay, compiled for _STEP
+        self.kernel = compiled(_slow_step, _STEP)
+        self.step_size = None
         d = p.input_delay
         self.predictor = Predictor(*slow_linear_model(p), d) if d else None
         #: (d, 3) the torques tau_oj of the last d samples, oldest first (what acts over the next d steps)
@@ -321,14 +326,14 @@ class SlowController:
 
     def _discretize(self, h):
         """The ZOH model of the linear states for steps of h, into the kernels' packed array."""
-        if self._h != h:
+        if self.step_size != h:
             self._Ad[:], self._Bd[:] = zoh(self._A, self._B, h)
-            self._h = h
+            self.step_size = h
 
     def sample_into(self, t, m, y, t_law=None) -> int:
         """The sample at t from the slow state m = [q, dq, delta, ddelta] (14,) into y (15,), the
         law evaluated at t_law (default t); -1, or the index of a non-finite entry of m."""
-        return _slow_sample(float(t), float(t if t_law is None else t_law), m, y, self._data)
+        return _slow_sample(float(t), float(t if t_law is None else t_law), m, y, self.data)
 
     def output(self, t, q, dq, delta, ddelta):
         """tau_oj (3,) at t_k and the inspection signals (dict) from the measured slow state."""
@@ -347,8 +352,8 @@ class SlowController:
     def step(self, t, h, m, y) -> int:
         """sample() at t_k, then advance(h): one step of the sampled controller (-1, or the
         index of a non-finite entry of m); m and y: the unit's arrays (float64, contiguous)."""
-        if self.predictor is None and self._h == h:
-            return self._step(t, m, y, self._data)
+        if self.predictor is None and self.step_size == h:
+            return self.kernel(t, m, y, self.data)
         bad = self.sample(t, h, m, y)
         if bad < 0:
             self.advance(h)
@@ -370,4 +375,4 @@ class SlowController:
     def advance(self, h):
         """Move z_0, z_k, dz_k, e_h, de_h from t_k to t_k + h with s_r and F of output() held."""
         self._discretize(h)
-        _slow_advance(self._data)
+        _slow_advance(self.data)

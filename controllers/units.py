@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..contract import StepError, Unit
+from ..contract import STEP_ERRORS, StepError, Unit
 from .declaration import FAST_VARIABLES, SLOW_VARIABLES, fast_params, slow_params
 from .fast import FastController
 from .slow import SlowController
@@ -60,6 +60,23 @@ class SlowUnit(_DelayHistory, Unit):
         if self.controller.step(t, h, self.u, self.y) >= 0:
             self.check_inputs()  # names the input (a prediction from finite inputs stays finite)
 
+    def stepper(self, failed):
+        """Without input_delay, the kernel's call itself at the step it is discretized for."""
+        c = self.controller
+        if c.predictor is not None:
+            return super().stepper(failed)
+        unit, kernel, data, m, y = self, c.kernel, c.data, self.u, self.y
+
+        def run(t: float, h: float) -> None:
+            try:
+                if (kernel(t, m, y, data) if h == c.step_size else c.step(t, h, m, y)) >= 0:
+                    unit.check_inputs()
+            except STEP_ERRORS as exc:
+                failed(t, exc)
+            unit.time = t + h
+
+        return run
+
 
 class FastUnit(_DelayHistory, Unit):
     """FastLQR: the fast LQR (eqs. 84-86) and the compensation of eq. 13; memoryless but for
@@ -90,3 +107,20 @@ class FastUnit(_DelayHistory, Unit):
         except StepError:
             self.check_inputs()  # names the input
             raise
+
+    def stepper(self, failed):
+        """Without input_delay, the kernel's call itself."""
+        c = self.controller
+        if c.predictor is not None:
+            return super().stepper(failed)
+        unit, kernel, data, u, y = self, c.kernel, c.data, self.u, self.y
+
+        def run(t: float, h: float) -> None:
+            try:
+                if not kernel(u, y, data):
+                    unit.step(t, h)  # names the input (the kernel left y as it was)
+            except STEP_ERRORS as exc:
+                failed(t, exc)
+            unit.time = t + h
+
+        return run

@@ -103,6 +103,7 @@ class UnitSlave(Fmi2Slave):
         self.failure: str | None = None
         self.start_time = 0.0
         self._initializing = False
+        self._run = None  #: the unit's stepper (Unit.stepper)
         for var in self.UNIT.VARIABLES:
             self.register_variable(_TYPES[var.type](
                 var.name, start=var.info().start, causality=getattr(Fmi2Causality, var.causality),
@@ -267,7 +268,10 @@ class UnitSlave(Fmi2Slave):
         if self.failure is not None:
             return self._refuse(lambda: f"step at t = {current_time:.9g} s")
         try:
-            self.unit.do_step(current_time, step_size)
+            run = self._run
+            if run is None:  # (made at the first step: initialized, and its outputs' use known)
+                run = self._run = self.unit.stepper(_reraise)
+            run(current_time, step_size)
             return True
         except Exception as exc:  # noqa: BLE001 - nothing may reach the host (fmi2Fatal)
             return self._failed(lambda: f"step at t = {current_time:.9g} s", exc)
@@ -370,6 +374,11 @@ def _model_structure(node, variables) -> None:
         init = SubElement(node, "InitialUnknowns")
         for vr, var in outputs:
             SubElement(init, "Unknown", dict(index=str(vr + 1)))
+
+
+def _reraise(t, exc):
+    """A unit stepper's failure: raised as it is, for do_step to log."""
+    raise exc
 
 
 def _text(what) -> str:

@@ -66,7 +66,7 @@ WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernel
 def work_views(w):
     """The work arrays of the kernels as views of w (WS_SIZE floats, zeros when allocated):
     y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16), dc = J dq (16); D (8x8), h (8),
-    r (8: the right-hand side of eq. 9, then ddq_bojd), W (8x8) and dinv (8) of the LDL^T
+    r (8: the right-hand side of eq. 9, then ddq_bojd), U (8x8) and dinv (8) of the LDL^T
     factors of D, and the sums of the closed form (9x8, _mass_and_h_into)."""
     return (w[0:16], matrix_view(w[16:144], 8, 16), matrix_view(w[144:272], 8, 16), w[272:288],
             matrix_view(w[288:352], 8, 8), w[352:360], w[360:368], matrix_view(w[368:432], 8, 8),
@@ -293,29 +293,36 @@ def mass_and_h(x, p, G):
 
 
 @njit(cache=True, inline="always")
-def ldl_solve_into(A, z, W, dinv):
+def ldl_solve_into(A, z, U, dinv):
     """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
-    (in place of LAPACK) by A = L diag(d) L^T: W (8x8) receives L diag(d) in its lower triangle,
-    dinv (8) 1 / d. A pivot that is not positive makes z all NaN."""
+    (in place of LAPACK) by A = L diag(d) L^T: U (8x8) receives (L diag(d))^T in its upper
+    triangle, dinv (8) 1 / d. A pivot that is not positive makes z all NaN.
+
+    Each entry is computed as in the textbook's order, (L diag(d))_ij = A_ij - sum_k<j
+    (L d)_ik (L d)_jk / d_k summed k = 0, 1, ...; the loops run over i innermost, so the entries
+    of a column are independent sums the processor overlaps, on the rows of U, which are
+    contiguous."""
     n = 8
     for j in range(n):
         for i in range(j, n):
-            t = A[i, j]
-            for k in range(j):
-                t -= W[i, k] * W[j, k] * dinv[k]
-            W[i, j] = t
-        if not W[j, j] > 0.0:
+            U[j, i] = A[j, i]  # (A is symmetric: its row j is its column j)
+        for k in range(j):
+            c, d = U[k, j], dinv[k]
+            for i in range(j, n):
+                U[j, i] -= U[k, i] * c * d
+        if not U[j, j] > 0.0:
             z[:] = np.nan
             return
-        dinv[j] = 1.0 / W[j, j]
-    for i in range(n):
-        for k in range(i):
-            z[i] -= W[i, k] * dinv[k] * z[k]
+        dinv[j] = 1.0 / U[j, j]
+    for k in range(n):  # forward: L diag(d) y = b, a column at a time
+        zk, d = z[k], dinv[k]
+        for i in range(k + 1, n):
+            z[i] -= U[k, i] * d * zk
     for i in range(n):
         z[i] *= dinv[i]
     for i in range(n - 1, -1, -1):
         for k in range(i + 1, n):
-            z[i] -= W[k, i] * dinv[i] * z[k]
+            z[i] -= U[i, k] * dinv[i] * z[k]
 
 
 @njit(cache=True)
@@ -327,7 +334,7 @@ def derivative_into(x, u, p, G, dx, ws):
 @njit(cache=True, inline="always")
 def rhs_inlined(x, u, p, G, dx, ws):
     """derivative_into, inlined where it is called (rk6's kernel: once)."""
-    D, h, r, W, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
+    D, h, r, U, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
     _mass_and_h_into(x, p, G, D, h, ws[9])
     sigma1 = x[8] - x[2]
     sigma2 = x[9] - x[3]
@@ -339,7 +346,7 @@ def rhs_inlined(x, u, p, G, dx, ws):
     r[3] = tau2 - h[3]
     for j in range(4):
         r[4 + j] = -p[P_KD + j] * x[4 + j] - h[4 + j]
-    ldl_solve_into(D, r, W, dinv)
+    ldl_solve_into(D, r, U, dinv)
     dx[:N_Q] = x[N_Q:]
     dx[N_Q:N_Q + 8] = r
     dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]

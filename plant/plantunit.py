@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..contract import IntegrationError, StepError, Unit
+from ..contract import STEP_ERRORS, IntegrationError, StepError, Unit
 from ..contract.lazy import compiled
 from .declaration import CONTINUOUS_STATES, OUTPUT_ARRAYS, PLANT_VARIABLES, STATE_NAMES, plant_unit_params
 from .integrate import Integrator, derived_outputs
@@ -96,11 +96,34 @@ class PlantUnit(Unit):
         status = self._kernel(self.y, self.u, h, self._work)  # y[:N_X] advanced in place
         self._derived = self._eager and not status
         if status:
-            self.check_inputs()  # a non-finite input is named as such
+            self._failed(t, status)
+
+    def _failed(self, t: float, status: int) -> None:
+        """StepError for a step from t that ended with the kernel's status (not STATUS_OK)."""
+        self._derived = False
+        self.check_inputs()  # a non-finite input is named as such
+        try:
+            self.integrator.check(status)
+        except IntegrationError as exc:
+            raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
+
+    def stepper(self, failed):
+        """With eager outputs (which each step's kernel writes), the kernel's call itself; else
+        Unit.stepper. (The work array is looked up at each step: set_state replaces it.)"""
+        if not self._eager:
+            return super().stepper(failed)
+        unit, kernel, y, u = self, self._kernel, self.y, self.u
+
+        def run(t: float, h: float) -> None:
             try:
-                self.integrator.check(status)
-            except IntegrationError as exc:
-                raise StepError(f"plant at t = {t:.6g} s: {exc}") from exc
+                status = kernel(y, u, h, unit._work)
+                if status:
+                    unit._failed(t, status)
+            except STEP_ERRORS as exc:
+                failed(t, exc)
+            unit.time = t + h
+
+        return run
 
 
 __all__ = ["PlantUnit"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...contract import ComponentError, UnitError, catalogue, unit_class
+from ...contract import STEP_ERRORS, ComponentError, UnitError, catalogue, unit_class
 
 
 class UnitComponent:
@@ -79,26 +79,29 @@ class UnitComponent:
             unit.y.take(self._outputs, out=self._out, mode="clip")
 
     def stepper(self):
-        """do_step alone, where the inputs are the unit's own array and it computes straight into
-        the bus (push_inputs and pull_outputs then have nothing to do after initialization: the
+        """The unit's own stepper (Unit.stepper: after initialization, its compiled call where it
+        has one), where the inputs are the unit's own array and it computes straight into the
+        bus (push_inputs and pull_outputs then have nothing to do after initialization: the
         steps' common case); else None."""
         if self._inputs is not None or self._outputs is not None:
             return None
-        unit, step, name = self.unit, self._step, self.name
-        refresh = unit.refresh_outputs if self._refresh and not unit.eager_outputs() else None
+        unit = self.unit
+        eager = self._refresh and unit.eager_outputs()  # (first: the unit's stepper depends on it)
+        run = unit.stepper(self._failed)
+        if not self._refresh or eager:
+            return run
+        refresh = unit.refresh_outputs
 
-        def run(t: float, h: float) -> None:
-            try:
-                step(t, h)
-                if refresh is not None:
-                    refresh()
-            except UnitError as exc:
-                raise ComponentError(name, t, str(exc)) from exc
-            except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-                raise ComponentError(name, t, f"{type(exc).__name__}: {exc}") from exc
-            unit.time = t + h
+        def run_and_refresh(t: float, h: float) -> None:
+            run(t, h)
+            refresh()
 
-        return run
+        return run_and_refresh
+
+    def _failed(self, t: float, exc: Exception):
+        """The ComponentError for a step from t that raised exc (one of STEP_ERRORS)."""
+        text = str(exc) if isinstance(exc, UnitError) else f"{type(exc).__name__}: {exc}"
+        raise ComponentError(self.name, t, text) from exc
 
     def exit_initialization(self) -> None:
         self._initializing = False
@@ -111,10 +114,8 @@ class UnitComponent:
         try:
             self._step(t, h)
             self.unit.time = t + h
-        except UnitError as exc:
-            raise ComponentError(self.name, t, str(exc)) from exc
-        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-            raise ComponentError(self.name, t, f"{type(exc).__name__}: {exc}") from exc
+        except STEP_ERRORS as exc:
+            self._failed(t, exc)
 
     def get(self, names) -> list:
         return self.reader(names)()

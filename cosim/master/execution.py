@@ -64,6 +64,7 @@ class Component(Protocol):
     # optional: get(names) as a function of no arguments, prepared once (the recorder's)
     def reader(self, names: list): ...
     # optional: push_inputs, do_step and pull_outputs of a step in one callable (t, h), or None
+    # (asked once, after initialization)
     def stepper(self): ...
     def set(self, names: list, values: list) -> None: ...
     def terminate(self) -> None: ...
@@ -251,7 +252,10 @@ class Master:
             strings = [c for c in self._strings if c.dst == n]
             self._ports[n] = _Port(n, comp, gather, inbuf, out, outputs[n], sources, strings)
         self._sequence = [self._ports[n] for n in self.order]
-        # the algorithm's view of each component, in order: no lookups per step
+
+    def _bind_steps(self) -> None:
+        """The algorithm's view of each component, in order, for the steps (after initialization:
+        a component's stepper may be made for its initialized state): no lookups per step."""
         self.algorithm.bind(self, [(p.gather, p.inbuf, _stepper(p), p.strings) for p in self._sequence])
 
     def _push(self, port: _Port, done=None) -> None:
@@ -321,6 +325,7 @@ class Master:
             self._wire()
             phase = "initialization"
             self._initialize(t0)
+            self._bind_steps()
             for obs in observers:
                 obs.initialized(self, t0)
             phase = "step"
