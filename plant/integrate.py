@@ -149,7 +149,7 @@ def substeps(h, max_substep):
     return max(1, math.ceil(h / max_substep * (1 - 1e-12)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finish(x, y, p, G, settings, ws):
     """x[:N_X] = y if y is finite (the step succeeded), then, where x has room for them and the
     outputs setting asks for them, the derived outputs at the new state into x[N_X:]; the status."""

@@ -86,14 +86,14 @@ def workspace():
 # result.
 
 @njit(cache=True, inline="always")
-def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add):
+def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add, rates):
     """Write (add = False) or add (add = True) the coefficient vector c_n = s u (u a unit vector
     at angle th) into y, J, dJ/dt (transposed). A term added writes the column of its coordinate
     and adds to the columns of angles the term written before it wrote.
 
     s is a coordinate (column s_col) or a constant (s_col = -1); th = q_0 + ... + q_{n_ang-1},
     om = dth/dt. dc/dq = u ds/dq + s u_perp dth/dq; its time derivative is
-    u_perp om ds/dq + (ds/dt u_perp - s om u) dth/dq.
+    u_perp om ds/dq + (ds/dt u_perp - s om u) dth/dq (written only if rates).
     """
     r = 2 * n
     px, py = -uy, ux
@@ -106,25 +106,30 @@ def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add):
     if s_col >= 0:  # (no coefficient with two terms has a coordinate in both)
         Jt[s_col, r] = ux
         Jt[s_col, r + 1] = uy
-        Jdt[s_col, r] = px * om
-        Jdt[s_col, r + 1] = py * om
+        if rates:
+            Jdt[s_col, r] = px * om
+            Jdt[s_col, r + 1] = py * om
     for k in range(1, n_ang + 1):
         if add:
             Jt[k, r] += s * px
             Jt[k, r + 1] += s * py
-            Jdt[k, r] += ds * px - s * om * ux
-            Jdt[k, r + 1] += ds * py - s * om * uy
         else:
             Jt[k, r] = s * px
             Jt[k, r + 1] = s * py
+        if not rates:
+            continue
+        if add:
+            Jdt[k, r] += ds * px - s * om * ux
+            Jdt[k, r + 1] += ds * py - s * om * uy
+        else:
             Jdt[k, r] = ds * px - s * om * ux
             Jdt[k, r + 1] = ds * py - s * om * uy
 
 
-@njit(cache=True)
-def _kinematics(x, p, y, Jt, Jdt):
-    """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and dJ/dt (16x8), written into
-    y and, transposed, into Jt, Jdt (8x16) at their nonzero entries."""
+@njit(cache=True, inline="always")
+def _kinematics(x, p, y, Jt, Jdt, rates):
+    """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and, if rates, dJ/dt (16x8),
+    written into y and, transposed, into Jt, Jdt (8x16) at their nonzero entries."""
     v = x[N_Q:]
     th0 = x[1]
     th1 = th0 + x[2]
@@ -137,16 +142,16 @@ def _kinematics(x, p, y, Jt, Jdt):
     c2, s2 = np.cos(th2), np.sin(th2)
     lb, dlb = p[P_L0] + x[0], v[0]
     # link 1: [1, x, phi_11, phi_12]
-    _term(y, Jt, Jdt, 0, lb, dlb, 0, c0, s0, 1, om0, False)
-    _term(y, Jt, Jdt, 1, 1.0, 0.0, -1, c1, s1, 2, om1, False)
-    _term(y, Jt, Jdt, 2, x[4], v[4], 4, -s1, c1, 2, om1, False)
-    _term(y, Jt, Jdt, 3, x[5], v[5], 5, -s1, c1, 2, om1, False)
+    _term(y, Jt, Jdt, 0, lb, dlb, 0, c0, s0, 1, om0, False, rates)
+    _term(y, Jt, Jdt, 1, 1.0, 0.0, -1, c1, s1, 2, om1, False, rates)
+    _term(y, Jt, Jdt, 2, x[4], v[4], 4, -s1, c1, 2, om1, False, rates)
+    _term(y, Jt, Jdt, 3, x[5], v[5], 5, -s1, c1, 2, om1, False, rates)
     # link 2: [1, x, phi_21, phi_22]; c_4 = l_1 e_1 + (l_0 + q_b) e_0, the wider term first
-    _term(y, Jt, Jdt, 4, p[P_L1], 0.0, -1, c1, s1, 2, om1, False)
-    _term(y, Jt, Jdt, 4, lb, dlb, 0, c0, s0, 1, om0, True)
-    _term(y, Jt, Jdt, 5, 1.0, 0.0, -1, c2, s2, 3, om2, False)
-    _term(y, Jt, Jdt, 6, x[6], v[6], 6, -s2, c2, 3, om2, False)
-    _term(y, Jt, Jdt, 7, x[7], v[7], 7, -s2, c2, 3, om2, False)
+    _term(y, Jt, Jdt, 4, p[P_L1], 0.0, -1, c1, s1, 2, om1, False, rates)
+    _term(y, Jt, Jdt, 4, lb, dlb, 0, c0, s0, 1, om0, True, rates)
+    _term(y, Jt, Jdt, 5, 1.0, 0.0, -1, c2, s2, 3, om2, False, rates)
+    _term(y, Jt, Jdt, 6, x[6], v[6], 6, -s2, c2, 3, om2, False, rates)
+    _term(y, Jt, Jdt, 7, x[7], v[7], 7, -s2, c2, 3, om2, False, rates)
 
 
 # The mass matrix and the Coriolis/centrifugal vector in closed form (docs/plant.md, "The
@@ -374,7 +379,7 @@ def outputs_into(x, p, G, out, ws):
     the kinetic energy that D encodes, without forming D).
     """
     y, Jt, Jdt, dc = ws[0], ws[1], ws[2], ws[3]
-    _kinematics(x, p, y, Jt, Jdt)
+    _kinematics(x, p, y, Jt, Jdt, False)
     v = x[N_Q:]
     for r in range(16):
         s = 0.0
@@ -441,7 +446,7 @@ def rest_state(q, dq=(0.0, 0.0, 0.0)) -> np.ndarray:
 def _coefficients(x: np.ndarray, P: PlantParams):
     """c(q) (16), J = dc/dq (16x8) and dJ/dt (16x8) at the state x (20,), as new arrays."""
     y, Jt, Jdt = workspace()[:3]
-    _kinematics(x, P.packed, y, Jt, Jdt)
+    _kinematics(x, P.packed, y, Jt, Jdt, True)
     return y.copy(), Jt.T.copy(), Jdt.T.copy()
 
 
