@@ -6,7 +6,8 @@ Prints where the plant's time goes, part by part, so that a change can be judged
 
 1. the right-hand side ``state_derivative``: per call from Python, and inside the compiled kernel
    (a compiled loop over the work-array kernel ``derivative_into``), and the plant unit's derived
-   outputs (``outputs``: sigma, end effector, E_total);
+   outputs (``outputs`` from Python, ``outputs_into`` on one work array inside: sigma, end
+   effector, E_total);
 2. one 1 ms macro step of each integrator, on the free vibration below: right-hand-side
    evaluations per step, microseconds inside the kernel (a compiled loop over macro steps), from
    Python (``Integrator.advance``) and as the plant unit's ``do_step`` (inputs, step, outputs);
@@ -67,10 +68,12 @@ def _rhs_loop(x, u, p, G, n):
 
 @njit(cache=True)
 def _outputs_loop(x, p, G, n):
+    """n derived outputs inside compiled code, on one work array as the step's kernel has them."""
     out = np.empty(5)
+    ws = model.workspace()
     y = x.copy()
     for _ in range(n):
-        model.outputs(y, p, G, out)
+        model.outputs_into(y, p, G, out, ws)
         y[model.N_Q + 1] += 1e-12 * out[4]
     return out
 
