@@ -27,10 +27,10 @@ def _gather(bus, index, out):
 
 @njit(cache=True)
 def _update(bus, work):
-    """An envelope's running minimum, maximum and sum of each of m values, in one array (one
-    argument: numba unboxes each array at a call): work = [n, m, the bus positions of the first n
-    values (n), the other m - n values (asked: written by the caller), minima (m), maxima (m),
-    sums (m)]."""
+    """An envelope's running minimum, maximum and sum of each of m values, and their count, in
+    one array (one argument: numba unboxes each array at a call): work = [n, m, the bus positions
+    of the first n values (n), the other m - n values (asked: written by the caller), minima (m),
+    maxima (m), sums (m), the count of updates]."""
     n, m = int(work[0]), int(work[1])
     at = 2 + m  # the minima
     for j in range(m):
@@ -40,6 +40,7 @@ def _update(bus, work):
         if v > work[at + m + j]:
             work[at + m + j] = v
         work[at + 2 * m + j] += v
+    work[at + 3 * m] += 1.0
 
 
 def all_finite():

@@ -124,15 +124,14 @@ class Recorder(Observer):
             #: the envelope position of each value: the bus's, then the asked ones group by group
             self._read_order = [*in_bus, *(self._env.index(f"{c}.{n}") for c, names, _ in groups for n in names)]
             m = len(self._env)
-            # the update's one array (kernels._update): the running values follow the bus
-            # positions and the asked values
+            # the update's one array (kernels._update): the running values (and their count)
+            # follow the bus positions and the asked values
             self._packed = np.array([len(in_bus), m, *(slots[i] for i in in_bus), *[0.0] * len(asked),
-                                     *[math.inf] * m, *[-math.inf] * m, *[0.0] * m], dtype=float)
+                                     *[math.inf] * m, *[-math.inf] * m, *[0.0] * m, 0.0], dtype=float)
             self._asked_values = self._packed[2 + len(in_bus):2 + m]
             self._work = self._packed[2 + m:]
             self._fresh = self._work.copy()
             self._intervals = []
-            self._n = 0
             self.step_complete(master, -1, t0)  # the first interval: the value at t_0 (no row)
 
     def _ask(self, master) -> None:
@@ -145,22 +144,20 @@ class Recorder(Observer):
             if self._asked:
                 self._ask(master)
             self._update(self._bus, self._packed)
-            self._n += 1
         if (k + 1) % self.every == 0:
             if k >= 0:
                 self._row(master, t)
             if self._env:  # the interval closed, a new one begins
-                self._intervals.append((self._work.copy(), self._n))
+                self._intervals.append(self._work.copy())
                 self._work[:] = self._fresh
-                self._n = 0
 
     def finished(self, master, result):
         """The minimum, maximum and mean over each interval closed, into the recording."""
         if not self._env or not self._intervals:
             return
         m = len(self._env)
-        work = np.array([w for w, _ in self._intervals])
-        n = np.array([c for _, c in self._intervals], dtype=float)
+        work = np.array(self._intervals)
+        n = work[:, 3 * m]  # the values in each interval
         for j, i in enumerate(self._read_order):
             self.recording.envelope[self._env[i]] = (work[:, j].tolist(), work[:, m + j].tolist(),
                                                      (work[:, 2 * m + j] / n).tolist())
