@@ -126,7 +126,7 @@ def _term(y, Jt, Jdt, n, s, ds, s_col, ux, uy, n_ang, om, add, rates):
             Jdt[k, r + 1] = ds * py - s * om * uy
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _kinematics(x, p, y, Jt, Jdt, rates):
     """Basis coefficients y = c(q) (16), their Jacobian J (16x8) and, if rates, dJ/dt (16x8),
     written into y and, transposed, into Jt, Jdt (8x16) at their nonzero entries."""
