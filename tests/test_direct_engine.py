@@ -123,3 +123,50 @@ def test_the_envelope_is_each_intervals_minimum_maximum_and_mean_of_every_step()
         np.testing.assert_array_equal(lo, np.r_[every[0], blocks.min(axis=1)])
         np.testing.assert_array_equal(hi, np.r_[every[0], blocks.max(axis=1)])
         np.testing.assert_allclose(mean, np.r_[every[0], blocks.mean(axis=1)], rtol=1e-14, atol=0)
+
+
+def _bound(name, mid):
+    """A UnitComponent set up with all its inputs and outputs bound to arrays of its own (the
+    direct engine's common case), initialized: (component, its input array, its outputs)."""
+    from flexrobot.cosim.components.inprocess import UnitComponent
+
+    comp = UnitComponent(name, mid)
+    comp.setup({}, 0.0, 1.0)
+    unit = comp.unit
+    out = np.zeros(len(unit.OUTPUTS))
+    comp.bus_outputs(list(unit.OUTPUTS))
+    inbuf = comp.bind(list(unit.INPUTS), list(unit.OUTPUTS), out)
+    if mid == "FlexibleSpaceRobot":
+        inbuf[:] = [0.5, 20.0, -10.0]
+    comp.exit_initialization()
+    return comp, inbuf, out
+
+
+def test_a_units_stepper_steps_as_do_step_and_names_a_non_finite_input():
+    import pytest
+
+    from flexrobot.contract import ComponentError
+    from flexrobot.robot.paper import PAPER_COMPONENTS
+
+    x = plant.INITIAL_STATE.copy()
+    x[[4, 14]] = 0.01, 0.2
+    inputs = {"slow": [*x[1:4], *x[11:14], *x[4:8], *x[14:18]], "fast": [0.5, 1.0, -2.0, *x]}
+    for name, mid in PAPER_COMPONENTS.items():
+        (a, ina, outa), (b, inb, outb) = _bound(name, mid), _bound(name, mid)
+        run = a.stepper()
+        assert run is not None, name
+        for k in range(3):
+            for buf in (ina, inb):
+                if name in inputs:
+                    buf[:] = inputs[name]
+                buf[0] += 1e-3 * k
+            run(k * H, H)
+            b.do_step(k * H, H)
+            b.pull_outputs()  # (what the master calls without a stepper: the lazy outputs)
+            assert outa.tobytes() == outb.tobytes(), name
+        ina[1] = np.nan
+        with pytest.raises(ComponentError) as err:
+            run(3 * H, H)
+        bad = a.unit.INPUTS[1]
+        assert err.value.component == name and err.value.time == 3 * H
+        assert f"input {bad} = nan is not finite" in str(err.value), str(err.value)
