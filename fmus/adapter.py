@@ -261,6 +261,7 @@ class UnitSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._initializing = False
+        self._run = None  # (the unit builds its laws anew: its stepper is made again)
         self._guard(lambda: self.unit.initialize(self.start_time), "initialization")
 
     def do_step(self, current_time, step_size) -> bool:
