@@ -293,18 +293,21 @@ class UnitSlave(Fmi2Slave):
         return pickle.loads(state)
 
     # ---- model description -------------------------------------------------------------------
+    def _description_root(self, fmi_version: str, token: str, tool: str) -> Element:
+        """The fmiModelDescription element: its attributes (the GUID as ``token``)."""
+        cls = type(self)  # pythonfmu's __init__ shadows these class attributes with None
+        return Element("fmiModelDescription", {
+            "fmiVersion": fmi_version, "modelName": self.modelName, token: f"{{{self.guid!s}}}",
+            "description": cls.description or self.modelName, "author": cls.author,
+            "version": cls.version, "license": cls.license, "generationTool": tool,
+            "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "variableNamingConvention": "flat"})
+
     def to_xml(self, model_options=None) -> Element:
         """modelDescription.xml from the unit's declaration (FMI 2.0, elements in its order)."""
         model_options = model_options or {}
         variables = self.UNIT.VARIABLES
-        cls = type(self)  # pythonfmu's __init__ shadows these class attributes with None
-        root = Element("fmiModelDescription", dict(
-            fmiVersion="2.0", modelName=self.modelName, guid=f"{{{self.guid!s}}}",
-            description=cls.description or self.modelName, author=cls.author,
-            version=cls.version, license=cls.license,
-            generationTool="flexrobot build (pythonfmu)",
-            generationDateAndTime=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            variableNamingConvention="flat"))
+        root = self._description_root("2.0", "guid", "flexrobot build (pythonfmu)")
         cs = dict(modelIdentifier=self.modelName, needsExecutionTool="true",
                   canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
                   canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",

@@ -25,7 +25,6 @@ computed (``derivatives_buffer``). FMI 3.0 log messages are plain text (no print
 from __future__ import annotations
 
 import ctypes
-import datetime
 import math
 from dataclasses import dataclass
 
@@ -245,14 +244,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
     def to_xml(self, model_options=None) -> Element:
         """modelDescription.xml (FMI 3.0) from the unit's declaration."""
         variables = self.UNIT.VARIABLES
-        cls = type(self)
-        root = Element("fmiModelDescription", dict(
-            fmiVersion="3.0", modelName=self.modelName, instantiationToken=f"{{{self.guid!s}}}",
-            description=cls.description or self.modelName, author=cls.author,
-            version=cls.version, license=cls.license,
-            generationTool="flexrobot build --fmi 3 (pythonfmu3)",
-            generationDateAndTime=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            variableNamingConvention="flat"))
+        root = self._description_root("3.0", "instantiationToken", "flexrobot build --fmi 3 (pythonfmu3)")
         common = dict(modelIdentifier=self.modelName, needsExecutionTool="true",
                       canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
                       canSerializeFMUState="true")

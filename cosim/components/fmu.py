@@ -388,16 +388,20 @@ class FMUComponent:
         if status > 1:
             self._status("doStep", status)
 
+    #: the FMI functions that get, set and free a state (FMI 3.0 spells them "...FMUState"), and
+    #: the FMI version's false (noSetFMUStatePriorToCurrentPoint once a state was taken)
+    STATE_CALLS, FALSE = ("getFMUstate", "setFMUstate", "freeFMUstate"), fmi2.fmi2False
+
     def get_state(self):
-        self._no_set_prior = fmi2.fmi2False  # FMI 2.0: the steps that follow may be rolled back
-        return self._call("getFMUstate", self.fmu.getFMUstate)
+        self._no_set_prior = self.FALSE  # the steps that follow may be rolled back
+        return self._call(self.STATE_CALLS[0], getattr(self.fmu, self.STATE_CALLS[0]))
 
     def set_state(self, state) -> None:
-        self._call("setFMUstate", self.fmu.setFMUstate, state)
+        self._call(self.STATE_CALLS[1], getattr(self.fmu, self.STATE_CALLS[1]), state)
 
     def free_state(self, state) -> None:
         if self.fmu is not None and not self._dead:
-            self._call("freeFMUstate", self.fmu.freeFMUstate, state)
+            self._call(self.STATE_CALLS[2], getattr(self.fmu, self.STATE_CALLS[2]), state)
 
     def terminate(self) -> None:
         fmu, self.fmu = self.fmu, None

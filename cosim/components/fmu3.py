@@ -38,6 +38,8 @@ def _raw_args(vrs) -> tuple:
 class FMU3Component(FMUComponent):
     """One instance of an FMI 3.0 Co-Simulation FMU file."""
 
+    STATE_CALLS, FALSE = ("getFMUState", "setFMUState", "freeFMUState"), fmi3.fmi3False
+
     def __init__(self, name: str, path: Path | str):
         super().__init__(name, path)
         self.binary = self.unzipdir / "binaries" / platform_tuple / (
@@ -131,17 +133,6 @@ class FMU3Component(FMUComponent):
         if self._terminate.value:
             self._dead = True
             raise ComponentError(self.name, t, "doStep: the FMU ended the simulation (terminateSimulation)")
-
-    def get_state(self):
-        self._no_set_prior = fmi3.fmi3False  # the steps that follow may be rolled back
-        return self._call("getFMUState", self.fmu.getFMUState)
-
-    def set_state(self, state) -> None:
-        self._call("setFMUState", self.fmu.setFMUState, state)
-
-    def free_state(self, state) -> None:
-        if self.fmu is not None and not self._dead:
-            self._call("freeFMUState", self.fmu.freeFMUState, state)
 
     def terminate(self) -> None:
         fmu, self.fmu = self.fmu, None
