@@ -303,6 +303,14 @@ class UnitSlave(Fmi2Slave):
             "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "variableNamingConvention": "flat"})
 
+    def _log_categories_and_experiment(self, root) -> None:
+        """The LogCategories and DefaultExperiment elements (the same in FMI 2.0 and 3.0)."""
+        cats = SubElement(root, "LogCategories")
+        for name, descr in self.log_categories.items():
+            SubElement(cats, "Category", dict(name=name, description=descr))
+        start, stop, step = self.DEFAULT_EXPERIMENT
+        SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
+
     def to_xml(self, model_options=None) -> Element:
         """modelDescription.xml from the unit's declaration (FMI 2.0, elements in its order)."""
         model_options = model_options or {}
@@ -318,11 +326,7 @@ class UnitSlave(Fmi2Slave):
         enums = [v for v in variables if v.type == "Enumeration"]
         if enums:
             _type_definitions(SubElement(root, "TypeDefinitions"), enums)
-        cats = SubElement(root, "LogCategories")
-        for name, descr in self.log_categories.items():
-            SubElement(cats, "Category", dict(name=name, description=descr))
-        start, stop, step = self.DEFAULT_EXPERIMENT
-        SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
+        self._log_categories_and_experiment(root)
         mv = SubElement(root, "ModelVariables")
         for vr, var in enumerate(variables):
             _scalar_variable(mv, vr, var)

@@ -261,11 +261,7 @@ class UnitSlave3(UnitSlave, Fmi3SlaveBase):
                 t = SubElement(types, "EnumerationType", dict(name=enum_type(var)))
                 for i, item in enumerate(var.items, start=1):
                     SubElement(t, "Item", dict(name=item, value=str(i)))
-        cats = SubElement(root, "LogCategories")
-        for name, descr in self.log_categories.items():
-            SubElement(cats, "Category", dict(name=name, description=descr))
-        start, stop, step = self.DEFAULT_EXPERIMENT
-        SubElement(root, "DefaultExperiment", dict(startTime=repr(start), stopTime=repr(stop), stepSize=repr(step)))
+        self._log_categories_and_experiment(root)
         mv = SubElement(root, "ModelVariables")
         vr_of = {v.name: vr for vr, v in enumerate(variables)} | {e.name: e.vr for e in self.extras}
         derivative_of = {d: vr_of[s] for s, d in self._states}

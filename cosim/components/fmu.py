@@ -290,6 +290,15 @@ class FMUComponent:
                 out[i] = v.decode() if isinstance(v, bytes) else (v if type_ == "String" else float(v))
         return out
 
+    def _instantiate_failed(self, t0: float, exc: Exception):
+        """The ComponentError for an instantiation that raised exc, with the FMU's last message."""
+        self.fmu = None
+        detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
+        tool = (" (the FMU needs its exporting tool, needsExecutionTool = true: is that "
+                "installed here?)") if self.md.coSimulation.needsExecutionTool else ""
+        raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
+                             + (f": {detail}" if detail else "") + tool) from exc
+
     # ---- component protocol ----------------------------------------------------------------------
     def setup(self, start_values: dict, t0: float, t_end: float) -> None:
         self._t = t0
@@ -300,12 +309,7 @@ class FMUComponent:
             _SINKS[self.name] = self.messages
             self.fmu.instantiate(callbacks=_CALLBACKS, loggingOn=True)
         except Exception as exc:
-            self.fmu = None
-            detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
-            tool = (" (the FMU needs its exporting tool, needsExecutionTool = true: is that "
-                    "installed here?)") if md.coSimulation.needsExecutionTool else ""
-            raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
-                                 + (f": {detail}" if detail else "") + tool) from exc
+            self._instantiate_failed(t0, exc)
         self._raw_set, self._raw_get, self._raw_step, self._raw_exchange = _hot_functions(self.unzipdir, md, self.fmu.dll)
         self._comp = self.fmu.component
         self._ctypes_comp = ctypes.c_void_p(self._comp)

@@ -90,12 +90,7 @@ class FMU3Component(FMUComponent):
         try:
             self.fmu.instantiate(loggingOn=True, logMessage=self._log)
         except Exception as exc:
-            self.fmu = None
-            detail = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), "")
-            tool = (" (the FMU needs its exporting tool, needsExecutionTool = true: is that "
-                    "installed here?)") if md.coSimulation.needsExecutionTool else ""
-            raise ComponentError(self.name, t0, f"instantiate failed: {exc}"
-                                 + (f": {detail}" if detail else "") + tool) from exc
+            self._instantiate_failed(t0, exc)
         lib = _HELD.get(self.binary)
         if lib is None:  # the calls of every step with the GIL held (see fmu._hot_functions)
             lib = _HELD[self.binary] = ctypes.PyDLL(str(self.binary))
