@@ -7,7 +7,7 @@ repository) as a separate package and evaluates both versions on N random states
 distribution of tests/test_plant.py, velocities scaled by up to 3): ``state_derivative``, the
 work-array kernel ``derivative_into`` of this tree with one work array for all the states (as an
 integrator calls it), ``mass_matrix``, ``coriolis_vector``, ``coriolis_matrix`` and the plant
-unit's derived outputs ``outputs``. Prints, for each, the number of states where they differ
+unit's derived outputs ``outputs``, each on its own. Prints, for each, the number of states where they differ
 and the largest difference in units in the last place (ulp) of the largest entry of REV's value.
 A change of the right-hand side that is meant to keep the arithmetic prints 0 differences. With
 ``--time``, also the cost of one right-hand side in both versions, inside compiled code and as
@@ -30,6 +30,7 @@ import flexrobot.plant as plant
 from flexrobot.plant import model
 
 ROOT = Path(__file__).resolve().parent.parent
+OUTPUTS = ("sigma_1", "sigma_2", "x_e", "y_e", "E_total")  #: the derived outputs, in their order
 
 
 def load_revision(rev: str, where: Path):
@@ -130,8 +131,9 @@ def main(argv=None):
         assert np.array_equal(p_old, P.packed) and np.array_equal(G_old, P.gram)
         rng = np.random.default_rng(20200101)
         out_new, out_old = np.empty(5), np.empty(5)
-        stats = {name: [0, 0.0] for name in ("state_derivative", "derivative_into, reused", "mass_matrix",
-                                             "coriolis_vector", "coriolis_matrix", "outputs")}
+        names = ("state_derivative", "derivative_into, reused", "mass_matrix", "coriolis_vector",
+                 "coriolis_matrix", *(f"outputs: {n}" for n in OUTPUTS))
+        stats = {name: [0, 0.0] for name in names}
         ws, dx = model.workspace(), np.empty(model.N_X)
         for _ in range(args.states):
             x, u = random_input(rng)
@@ -145,7 +147,7 @@ def main(argv=None):
                 "mass_matrix": (plant.mass_matrix(x), old.mass_matrix(x, P_old)),
                 "coriolis_vector": (plant.coriolis_vector(x), old.coriolis_vector(x, P_old)),
                 "coriolis_matrix": (plant.coriolis_matrix(x), old.coriolis_matrix(x, P_old)),
-                "outputs": (out_new, out_old),
+                **{f"outputs: {n}": (out_new[i:i + 1], out_old[i:i + 1]) for i, n in enumerate(OUTPUTS)},
             }
             for name, (a, b) in pairs.items():
                 if not np.array_equal(a, b):
@@ -153,7 +155,7 @@ def main(argv=None):
                     stats[name][1] = max(stats[name][1], ulps(a, b))
         print(f"this tree against {args.rev}, {args.states} random states:")
         for name, (n, worst) in stats.items():
-            print(f"   {name:19s} differs at {n:5d} states, by at most {worst:g} ulp")
+            print(f"   {name:23s} differs at {n:5d} states, by at most {worst:g} ulp")
         if args.time:
             x, u = random_input(rng)
             print("one right-hand side, us per call:   in the kernel   from Python")
