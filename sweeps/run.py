@@ -15,7 +15,9 @@ default) that all died is recorded as failed, with Dask's KilledWorker as the re
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
+import threading
 import time
 import uuid
 from dataclasses import dataclass
@@ -55,6 +57,20 @@ def plan(sweep) -> list[Planned]:
     if problems:
         raise ScenarioError(sweep.source, problems)
     return out
+
+
+#: what the finish imports (reading runs.csv back, the plots): loaded while the runs run
+FINISH_MODULES = ("pandas",)
+PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.colors",
+                "matplotlib.patches", "matplotlib.lines")
+
+
+def _import_in_background(names) -> None:
+    """Import the modules in a daemon thread (an import the main thread asks for meanwhile waits
+    for it): on a cold start they cost about as much as a sweep of a few short runs, which leave
+    this process waiting on the workers."""
+    threading.Thread(target=lambda: [importlib.import_module(n) for n in names], daemon=True,
+                     name="flexrobot-finish-imports").start()
 
 
 def fingerprint(sweep, engine: str) -> str:
@@ -101,6 +117,7 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     write_json(out / "sweep.json", {**info, "status": "running"})
     lap("preparation")
     if todo:
+        _import_in_background(FINISH_MODULES + (PLOT_MODULES if plots else ()))
         with dask_client(scheduler, workers) as client, RunsFile(out / "runs.csv", cols) as table:
             info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
                         dashboard=client.dashboard_link)
