@@ -26,6 +26,10 @@ TOYS = ("Mass", "Spring", "Integrator", "Stepper", "Copy", "Oscillator", "Affine
 
 
 WARM_KERNELS = Path(__file__).with_name("warm_kernels.py")
+#: OpenBLAS's settings in this process's environment, for hosts started with no other: the
+#: kernels OpenBLAS picks (OPENBLAS_CORETYPE, or the CPU's own) decide the last digits of the
+#: controllers' Riccati solutions (docs/results.md, "The same numbers in every process")
+BLAS_ENV = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
 
 
 # ---- the session -------------------------------------------------------------------------------

@@ -24,7 +24,7 @@ from fmpy import fmi3  # noqa: E402
 from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from conftest import hint, require  # noqa: E402
+from conftest import BLAS_ENV, hint, require  # noqa: E402
 from flexrobot import cli, plant  # noqa: E402
 from flexrobot.contract import declaration, unit_class, units  # noqa: E402
 from flexrobot.fmus.adapter import FAILED_VARIABLE  # noqa: E402
@@ -344,7 +344,7 @@ def _line(unzipped, kind, mid, steps, sets, gets, location="-", folder=None):
 
 
 def _host(host3, lines, env=None):
-    proc = subprocess.run([str(host3)], input="".join(f"{ln}\n" for ln in lines), env=env or {},
+    proc = subprocess.run([str(host3)], input="".join(f"{ln}\n" for ln in lines), env=env or BLAS_ENV,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0 and proc.stdout.endswith("done\n"), f"{proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
     return proc.stdout, [ln.split()[1:] for ln in proc.stdout.splitlines() if ln.startswith("result ")]
@@ -359,7 +359,7 @@ def _in_process(mid, steps, inputs, outputs):
 
 
 def test_native_c_host_runs_the_fmi3_fmus(host3, unzipped3):
-    """An empty environment (no PATH, no LD_PRELOAD): five Co-Simulation lifecycles of each
+    """An empty environment (no PATH, no LD_PRELOAD; OpenBLAS's settings alone): five Co-Simulation lifecycles of each
     FMU, the plant as Model Exchange, a wrong resource folder, NULL instances, a NaN input."""
     cases = {"FlexibleSpaceRobot": (100, {"tau_0": 1.0}, ["q_0", "dq_0"]),
              "SlowRLC": (1, {"q_0": 1.9, "q_1": 0.7, "q_2": 0.5}, ["tau_0", "tau_ns1", "tau_ns2"]),

@@ -1,6 +1,8 @@
 """The FMUs in native (non-Python) hosts started with an empty environment: no virtual
 environment on PATH, no LD_PRELOAD, no PYTHONPATH. The FMUs find libpython and the Python
-environment they were built with by themselves (cosim/native).
+environment they were built with by themselves (cosim/native). The hosts that compare numbers
+with this process get its OpenBLAS settings (conftest.BLAS_ENV), so that both design the
+controllers with the same BLAS kernels.
 
 tests/c_host.c is such a host (dlopen, fmi2Instantiate, set up, initialize, step, terminate,
 free, dlclose, as Simulink, Dymola or fmusim do), compiled here from fmpy's FMI 2.0 headers;
@@ -24,7 +26,7 @@ import pytest
 from fmpy import read_model_description
 
 from flexrobot.cosim import native
-from conftest import hint, require, requirements
+from conftest import BLAS_ENV, hint, require, requirements
 from flexrobot import cli
 from flexrobot.contract import unit_class, units
 
@@ -70,9 +72,9 @@ def line(fmus, mid, steps, inputs, outputs, uri="-", folder=None):
 
 
 def run(host, lines, env=None, cmd=None):
-    """The C host (or cmd) over the plan lines, with an empty environment unless env says
-    otherwise: (process, result lines split into words)."""
-    proc = subprocess.run(cmd or [str(host)], input="".join(f"{ln}\n" for ln in lines), env=env or {},
+    """The C host (or cmd) over the plan lines, with an environment of OpenBLAS's settings alone
+    unless env says otherwise: (process, result lines split into words)."""
+    proc = subprocess.run(cmd or [str(host)], input="".join(f"{ln}\n" for ln in lines), env=env or BLAS_ENV,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, f"host exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
     assert proc.stdout.endswith("done\n"), proc.stdout
