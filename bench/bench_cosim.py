@@ -16,6 +16,10 @@ default rk6 plant integrator) it prints:
 4. libcosim (libcosimpy, in a fresh process) and our master side by side on the same FMUs: the
    scenario exported as SSP (Jacobi, as `flexrobot export --ssp` writes it) and run by each.
 
+Before 1 and after 4 it prints the machine's speed of the moment: a compiled loop of cos and sin
+(ns per pair, best of 5). On a shared machine it changes within an hour by more than the code's
+changes do, and so do the figures above with it: it tells which runs to compare.
+
 ``--quick`` runs 0.2 s of simulated time, once, to check that the script works (tests/test_bench.py).
 """
 
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import subprocess
 import sys
 import tempfile
@@ -30,6 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from flexrobot.contract import catalogue
 from flexrobot.cosim import Master, ensure_fmus, make_components
@@ -39,6 +45,26 @@ PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper-ilrci.toml"
 GOALS = {"direct": 0.2, "fmpy": 0.5}  #: s of master wall time for the 20 s paper scenario
 ENGINES = {"direct": "direct", "fmpy": "FMUs (fmpy)"}
 MARK = "libcosim-seconds"  #: the worker's line among what the FMUs print
+
+
+@njit(cache=True)
+def _trig_loop(n, a):
+    s = 0.0
+    for _ in range(n):
+        a += 1e-9
+        s += math.cos(a) + math.sin(a)
+    return s
+
+
+def machine_speed(when: str) -> None:
+    """Print ns per cos + sin pair of a compiled loop, best of 5."""
+    _trig_loop(10, 0.3)
+    best = float("inf")
+    for _ in range(5):
+        t = time.perf_counter()
+        _trig_loop(1_000_000, 0.3)
+        best = min(best, time.perf_counter() - t)
+    print(f"the machine's speed {when}: {best * 1e3:.1f} ns per cos + sin pair (a compiled loop, best of 5)")
 
 
 def best_wall(source, overrides, engine, repeat, fmu_dir):
@@ -221,10 +247,12 @@ def main():
     fmu_dir = Path("build/fmus")
     ensure_fmus(fmu_dir)
     run_scenario(PAPER, {"experiment.stop_time": 0.1}, engine="direct", plots=False)  # compile, warm caches
+    machine_speed("before")
     whole_runs(overrides, repeat, fmu_dir, full=not args.quick)
     parts(200 if args.quick else 5000, fmu_dir)
     master_overhead(overrides, repeat)
     side_by_side(overrides, repeat, fmu_dir)
+    machine_speed("after")
 
 
 if __name__ == "__main__":
