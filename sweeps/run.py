@@ -68,9 +68,17 @@ PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplot
 def _import_in_background(names) -> None:
     """Import the modules in a daemon thread (an import the main thread asks for meanwhile waits
     for it): on a cold start they cost about as much as a sweep of a few short runs, which leave
-    this process waiting on the workers."""
-    threading.Thread(target=lambda: [importlib.import_module(n) for n in names], daemon=True,
-                     name="flexrobot-finish-imports").start()
+    this process waiting on the workers. A module that fails to import is left to the import
+    that needs it, which says why."""
+
+    def load():
+        for name in names:
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001 - reported where it is used
+                return
+
+    threading.Thread(target=load, daemon=True, name="flexrobot-finish-imports").start()
 
 
 def fingerprint(sweep, engine: str) -> str:
