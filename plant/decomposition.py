@@ -102,7 +102,7 @@ def base_manifold_into(x, p, G, tau_0, joint_torque_1, joint_torque_2, ws):
     D, h, n = ws[4], ws[5], ws[6]
     n[:] = 0.0  # e_0, then the first column of D^-1
     n[0] = 1.0
-    ldl_solve_into(D, n, ws[7], ws[8])
+    ldl_solve_into(D, n)
     acc = 0.0  # N12 (g - h_a), g = [tau_0, joint torques, -K_delta delta]
     acc += n[1] * (tau_0 - h[1])
     acc += n[2] * (joint_torque_1 - h[2])

@@ -59,18 +59,17 @@ N_P = P_W + 8  # entries of PlantParams.packed
 # the right-hand side are inlined into it (inline="always": the shapes of the views are then
 # known where they are used), and it into rk6's kernel at one place.
 
-WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 64 + 8 + 9 * 8  #: floats of a kernels' work array
+WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 9 * 8  #: floats of a kernels' work array
 
 
 @njit(cache=True, inline="always")
 def work_views(w):
     """The work arrays of the kernels as views of w (WS_SIZE floats, zeros when allocated):
     y = c(q) (16), Jt = (dc/dq)^T (8x16), Jdt = (dJ/dt)^T (8x16), dc = J dq (16); D (8x8), h (8),
-    r (8: the right-hand side of eq. 9, then ddq_bojd), U (8x8) and dinv (8) of the LDL^T
-    factors of D, and the sums of the closed form (9x8, _mass_and_h_into)."""
+    r (8: the right-hand side of eq. 9, then ddq_bojd) and the sums of the closed form (9x8,
+    _mass_and_h_into)."""
     return (w[0:16], matrix_view(w[16:144], 8, 16), matrix_view(w[144:272], 8, 16), w[272:288],
-            matrix_view(w[288:352], 8, 8), w[352:360], w[360:368], matrix_view(w[368:432], 8, 8),
-            w[432:440], matrix_view(w[440:512], 9, 8))
+            matrix_view(w[288:352], 8, 8), w[352:360], w[360:368], matrix_view(w[368:440], 9, 8))
 
 
 @njit(cache=True)
@@ -286,7 +285,7 @@ def _mass_and_h_into(x, p, G, D, h, sums):
 @njit(cache=True, inline="always")
 def mass_and_h_at(x, p, G, ws):
     """_mass_and_h_into into the work arrays ws (work_views)."""
-    _mass_and_h_into(x, p, G, ws[4], ws[5], ws[9])
+    _mass_and_h_into(x, p, G, ws[4], ws[5], ws[7])
 
 
 @njit(cache=True)
@@ -297,37 +296,42 @@ def mass_and_h(x, p, G):
     return ws[4], ws[5]
 
 
-@njit(cache=True, inline="always")
-def ldl_solve_into(A, z, U, dinv):
-    """Solve A z = b in place (z holds b on entry) for the symmetric positive definite 8x8 A
-    (in place of LAPACK) by A = L diag(d) L^T: U (8x8) receives (L diag(d))^T in its upper
-    triangle, dinv (8) 1 / d. A pivot that is not positive makes z all NaN.
+def _ldl_source(n: int) -> str:
+    """The source of ldl_solve_into for an n x n matrix: the loops below, written out.
 
-    Each entry is computed as in the textbook's order, (L diag(d))_ij = A_ij - sum_k<j
-    (L d)_ik (L d)_jk / d_k summed k = 0, 1, ...; the loops run over i innermost, so the entries
-    of a column are independent sums the processor overlaps, on the rows of U, which are
-    contiguous."""
-    n = 8
+    Solve A z = b in place (z holds b on entry) for the symmetric positive definite A by
+    A = L diag(d) L^T (in place of LAPACK); a pivot that is not positive makes z all NaN::
+
+        for j:  U_ji = A_ji - sum_k<j (U_ki U_kj) / d_k   (i >= j, summed k = 0, 1, ...), d_j = U_jj
+        forward:  z_i -= (U_ki / d_k) z_k,  k = 0, 1, ..., i > k;   then z_i /= d_i
+        back:     z_i -= (U_ik / d_i) z_k,  i = n-1, ..., 0, k = i+1, ...
+
+    with U = (L diag(d))^T and each division by d_k a product with 1 / d_k. Written out, the
+    factor lives in registers; numba compiled the loops, inlined into rk6's kernel, as loops that
+    load and store every entry and test for their end at each one, and rk6's step cost about a
+    fifth more (the same arithmetic in the same order: the same bits)."""
+    u = [[f"u{j}_{i}" for i in range(n)] for j in range(n)]
+    lines = ["def ldl_solve_into(A, z):"]
     for j in range(n):
-        for i in range(j, n):
-            U[j, i] = A[j, i]  # (A is symmetric: its row j is its column j)
+        lines += [f"    {u[j][i]} = A[{j}, {i}]" for i in range(j, n)]
         for k in range(j):
-            c, d = U[k, j], dinv[k]
-            for i in range(j, n):
-                U[j, i] -= U[k, i] * c * d
-        if not U[j, j] > 0.0:
-            z[:] = np.nan
-            return
-        dinv[j] = 1.0 / U[j, j]
-    for k in range(n):  # forward: L diag(d) y = b, a column at a time
-        zk, d = z[k], dinv[k]
-        for i in range(k + 1, n):
-            z[i] -= U[k, i] * d * zk
-    for i in range(n):
-        z[i] *= dinv[i]
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            z[i] -= U[i, k] * dinv[i] * z[k]
+            lines += [f"    {u[j][i]} -= {u[k][i]} * {u[k][j]} * r{k}" for i in range(j, n)]
+        lines += [f"    if not {u[j][j]} > 0.0:", "        z[:] = np.nan", "        return",
+                  f"    r{j} = 1.0 / {u[j][j]}"]
+    lines += [f"    z{i} = z[{i}]" for i in range(n)]
+    lines += [f"    z{i} -= {u[k][i]} * r{k} * z{k}" for k in range(n) for i in range(k + 1, n)]
+    lines += [f"    z{i} *= r{i}" for i in range(n)]
+    lines += [f"    z{i} -= {u[i][k]} * r{i} * z{k}" for i in range(n - 1, -1, -1) for k in range(i + 1, n)]
+    lines += [f"    z[{i}] = z{i}" for i in range(n)]
+    return "\n".join(lines) + "\n"
+
+
+_generated: dict = {"np": np}
+exec(compile(_ldl_source(8), f"<{__name__}: ldl_solve_into>", "exec"), _generated)
+#: ldl_solve_into(A, z): z = A^-1 z for the 8x8 symmetric positive definite A (_ldl_source). It
+#: has no file for numba's cache: its callers' caches hold it. It is called, not inlined: inlined,
+#: rk6's kernel took 1-2 s longer to compile and stepped no faster.
+ldl_solve_into = njit(_generated["ldl_solve_into"])
 
 
 @njit(cache=True)
@@ -339,8 +343,8 @@ def derivative_into(x, u, p, G, dx, ws):
 @njit(cache=True, inline="always")
 def rhs_inlined(x, u, p, G, dx, ws):
     """derivative_into, inlined where it is called (rk6's kernel: once)."""
-    D, h, r, U, dinv = ws[4], ws[5], ws[6], ws[7], ws[8]
-    _mass_and_h_into(x, p, G, D, h, ws[9])
+    D, h, r = ws[4], ws[5], ws[6]
+    _mass_and_h_into(x, p, G, D, h, ws[7])
     sigma1 = x[8] - x[2]
     sigma2 = x[9] - x[3]
     tau1 = p[P_KM] * sigma1
@@ -351,7 +355,7 @@ def rhs_inlined(x, u, p, G, dx, ws):
     r[3] = tau2 - h[3]
     for j in range(4):
         r[4 + j] = -p[P_KD + j] * x[4 + j] - h[4 + j]
-    ldl_solve_into(D, r, U, dinv)
+    ldl_solve_into(D, r)
     dx[:N_Q] = x[N_Q:]
     dx[N_Q:N_Q + 8] = r
     dx[N_Q + 8] = (u[1] - tau1) / p[P_JM]

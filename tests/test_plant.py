@@ -390,3 +390,38 @@ def test_the_kernels_matrix_view_is_reshape_without_a_copy():
     np.testing.assert_array_equal(v, w[4:16].reshape(3, 4))
     v[2, 1] = -1.0  # the same data
     assert w[4 + 2 * 4 + 1] == -1.0
+
+
+def _ldl_loops(A, b):
+    """ldl_solve_into's arithmetic as the loops of its docstring, in Python floats."""
+    n, U, r, z = len(b), [[0.0] * len(b) for _ in b], [0.0] * len(b), [float(v) for v in b]
+    for j in range(n):
+        for i in range(j, n):
+            U[j][i] = float(A[j, i])
+        for k in range(j):
+            for i in range(j, n):
+                U[j][i] -= U[k][i] * U[k][j] * r[k]
+        r[j] = 1.0 / U[j][j]
+    for k in range(n):
+        for i in range(k + 1, n):
+            z[i] -= U[k][i] * r[k] * z[k]
+    z = [v * d for v, d in zip(z, r)]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            z[i] -= U[i][k] * r[i] * z[k]
+    return np.array(z)
+
+
+def test_written_out_ldl_solve_is_the_loops_bit_for_bit_and_nan_when_not_positive_definite():
+    from flexrobot.plant.model import ldl_solve_into
+
+    rng = np.random.default_rng(7)
+    for x in [plant.rest_state([0.3, 0.4, -0.2])] + [rng.normal(0, 0.3, 20) for _ in range(20)]:
+        D, b = plant.mass_matrix(x), rng.normal(0, 1, 8)
+        z = b.copy()
+        ldl_solve_into(D, z)
+        assert np.array_equal(z, _ldl_loops(D, b))
+        np.testing.assert_allclose(D @ z, b, rtol=0, atol=1e-10 * np.abs(b).max() * np.linalg.cond(D))
+    z = np.ones(8)
+    ldl_solve_into(np.diag([1.0, 2.0, 3.0, -1.0, 1.0, 1.0, 1.0, 1.0]), z)
+    assert np.isnan(z).all()
