@@ -11,7 +11,10 @@ unit's derived outputs ``outputs``, each on its own. Prints, for each, the numbe
 and the largest difference in units in the last place (ulp) of the largest entry of REV's value.
 A change of the right-hand side that is meant to keep the arithmetic prints 0 differences. With
 ``--time``, also the cost of one right-hand side in both versions, inside compiled code and as
-state_derivative from Python (best of 20 loops of 20 000 calls).
+state_derivative from Python (best of 20 loops of 20 000 calls), and of one rk6 step of 1 ms with
+the derived outputs, as the plant unit calls its kernel from Python (both versions' kernels in
+turn, best of 20 loops of 2000 steps; REV's ``plant/integrate.py`` too, where its Integrator
+takes the same arguments), which a shared machine's changes of speed reach alike.
 """
 
 import argparse
@@ -27,7 +30,7 @@ import numpy as np
 from numba import njit
 
 import flexrobot.plant as plant
-from flexrobot.plant import model
+from flexrobot.plant import integrate, model
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTPUTS = ("sigma_1", "sigma_2", "x_e", "y_e", "E_total")  #: the derived outputs, in their order
@@ -39,10 +42,12 @@ def load_revision(rev: str, where: Path):
     pkg = where / name
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
-    for f in ("model.py", "params.py"):
+    for f in ("model.py", "params.py", "integrate.py"):
         text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:plant/{f}"], check=True,
                               capture_output=True, text=True).stdout
-        (pkg / f).write_text(text.replace("from ..", "from flexrobot."))  # outside the package
+        # outside the package; the plant's declaration is this tree's
+        text = text.replace("from ..", "from flexrobot.").replace("from .declaration", "from flexrobot.plant.declaration")
+        (pkg / f).write_text(text)
     sys.path.insert(0, str(where))
     return importlib.import_module(name + ".model")
 
@@ -117,6 +122,29 @@ def costs(mod, x, u, P) -> tuple[float, float]:
             _best_of_20(from_python, 20_000))
 
 
+def rk6_steps(integrate_modules, P) -> list[float]:
+    """Microseconds per rk6 step of 1 ms (derived outputs on) of each integrate module's kernel,
+    called from Python as the plant unit calls it, the modules in turn, best of 20."""
+    kernels = []
+    for mod in integrate_modules:
+        integ = mod.Integrator(P, "rk6", 1e-9, 1e-12, 1e-3, 1e-3)
+        integ.derive_outputs(True)
+        kernels.append((integ.kernel, integ.work))
+    x0 = np.zeros(model.N_X + 5)
+    x0[:model.N_X] = model.rest_state([0.1, 0.4, -0.3], [0.0, 0.2, 0.0])
+    x0[[0, 4]] = 1e-3
+    u = np.array([0.1, 0.5, -0.3])
+    best = [float("inf")] * len(kernels)
+    for _ in range(20):
+        for i, (kernel, work) in enumerate(kernels):
+            y = x0.copy()
+            t = time.perf_counter()
+            for _ in range(2000):
+                kernel(y, u, 1e-3, work)
+            best[i] = min(best[i], time.perf_counter() - t)
+    return [b / 2000 * 1e6 for b in best]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("rev", help="git revision to compare with, e.g. main or a commit")
@@ -162,6 +190,14 @@ def main(argv=None):
             for label, mod, params in (("this tree", model, P), (args.rev, old, P_old)):
                 kernel, python = costs(mod, x, u, params)
                 print(f"   {label:30s} {kernel:10.3f} {python:13.2f}")
+            try:
+                old_integrate = importlib.import_module(old.__name__.rsplit(".", 1)[0] + ".integrate")
+                ours, theirs = rk6_steps([integrate, old_integrate], P)
+            except (ImportError, AttributeError, TypeError) as exc:
+                print(f"one rk6 step: not compared ({args.rev}'s integrator differs: {exc})")
+            else:
+                print(f"one rk6 step of 1 ms with the derived outputs, us, from Python: this tree {ours:.3f}, "
+                      f"{args.rev} {theirs:.3f} ({ours / theirs - 1:+.1%})")
 
 
 if __name__ == "__main__":
