@@ -31,9 +31,10 @@ from numba import njit
 
 import flexrobot.plant as plant
 from flexrobot.plant import integrate, model
+from flexrobot.plant.declaration import DERIVED_OUTPUTS
 
 ROOT = Path(__file__).resolve().parent.parent
-OUTPUTS = ("sigma_1", "sigma_2", "x_e", "y_e", "E_total")  #: the derived outputs, in their order
+OUTPUTS = [v.name for v in DERIVED_OUTPUTS]  #: the derived outputs, in their order
 
 
 def load_revision(rev: str, where: Path):

@@ -57,7 +57,8 @@ N_P = P_W + 8  # entries of PlantParams.packed
 # The kernels allocate nothing: they work in the views of one float array (work_views), which an
 # integrator allocates once (its work array) and the plain interface once per call. The parts of
 # the right-hand side are inlined into it (inline="always": the shapes of the views are then
-# known where they are used), and it into rk6's kernel at one place.
+# known where they are used), but for its LDL^T solve, which it calls; and it into rk6's kernel at
+# one place.
 
 WS_SIZE = 16 + 2 * 128 + 16 + 64 + 8 + 8 + 9 * 8  #: floats of a kernels' work array
 

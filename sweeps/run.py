@@ -59,12 +59,6 @@ def plan(sweep) -> list[Planned]:
     return out
 
 
-#: what the finish imports (reading runs.csv back, the plots): loaded while the runs run
-FINISH_MODULES = ("pandas",)
-PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.colors",
-                "matplotlib.patches", "matplotlib.lines")
-
-
 def _import_in_background(names) -> None:
     """Import the modules in a daemon thread (an import the main thread asks for meanwhile waits
     for it): on a cold start they cost about as much as a sweep of a few short runs, which leave
@@ -125,7 +119,10 @@ def run_sweep(source, *, scheduler: str | None = None, workers: int | None = Non
     write_json(out / "sweep.json", {**info, "status": "running"})
     lap("preparation")
     if todo:
-        _import_in_background(FINISH_MODULES + (PLOT_MODULES if plots else ()))
+        from ..visuals.sweep_plots import MATPLOTLIB_MODULES
+
+        # what the finish imports (pandas reads runs.csv back; the plots), loaded while the runs run
+        _import_in_background(("pandas",) + (MATPLOTLIB_MODULES if plots else ()))
         with dask_client(scheduler, workers) as client, RunsFile(out / "runs.csv", cols) as table:
             info.update(scheduler=client.scheduler.address, workers=len(client.scheduler_info()["workers"]),
                         dashboard=client.dashboard_link)

@@ -24,6 +24,10 @@ import numpy as np
 
 from .plots import COMPRESS, DPI, STYLE
 
+#: the matplotlib modules the functions here import when called (a caller may load them ahead)
+MATPLOTLIB_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.colors",
+                      "matplotlib.patches", "matplotlib.lines")
+
 __all__ = ["plot_sweep"]
 
 #: (column prefix, axis label) of the per-axis metrics drawn, on log scales
